@@ -1,0 +1,1 @@
+//! The `bedding` command line: a thin library behind the binary.

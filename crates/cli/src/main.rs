@@ -1,0 +1,2 @@
+//! The `bedding` binary.
+fn main() {}

@@ -1,0 +1,1 @@
+//! The `cloth` crate of bedding.

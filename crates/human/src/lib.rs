@@ -1,0 +1,1 @@
+//! The `human` crate of bedding.
