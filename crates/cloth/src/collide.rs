@@ -1,0 +1,680 @@
+//! Static colliders (capsules, boxes, planes), their broad phase, and the vertex projections with position-level
+//! Coulomb friction used inside every substep (physics.md 3.4).
+//!
+//! Every projection keeps the vertex `margin` outside the true surface. After a vertex `p` is pushed out along the
+//! contact normal `n` by `depth`, friction acts on its displacement since the substep start `x_prev` (relative to
+//! the surface's own motion): `dx_t = dx - (dx . n) n`; if `|dx_t| <= mu depth` the tangential motion is removed
+//! (static friction), else it is shortened by `mu depth` (kinetic friction) (Mueller et al. 2020, "Detailed rigid
+//! body simulation with extended position based dynamics", sec. 3.5/3.6).
+
+use glam::{Vec2, Vec3};
+use parry3d::shape::Capsule;
+use serde::{Deserialize, Serialize};
+
+/// Axis-aligned box collider (the mattress). All six faces collide.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoxCollider {
+    /// Lower corner in m.
+    pub min: Vec3,
+    /// Upper corner in m.
+    pub max: Vec3,
+}
+
+/// A solid half-space `{p : normal . p < offset_m}` (the floor, or an incline in tests).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plane {
+    /// Outward unit normal (pointing out of the solid).
+    pub normal: Vec3,
+    /// Signed distance of the surface from the origin along `normal`, in m.
+    pub offset_m: f32,
+}
+
+impl Plane {
+    /// The plane through `point` with outward normal `normal` (normalised here).
+    ///
+    /// # Panics
+    /// If `normal` has zero or non-finite length.
+    pub fn new(normal: Vec3, point: Vec3) -> Plane {
+        let n = normal
+            .try_normalize()
+            .expect("plane normal must be finite and non-zero");
+        Plane {
+            normal: n,
+            offset_m: n.dot(point),
+        }
+    }
+
+    /// The horizontal plane z = `z_m` with the solid below.
+    pub fn floor(z_m: f32) -> Plane {
+        Plane {
+            normal: Vec3::Z,
+            offset_m: z_m,
+        }
+    }
+}
+
+/// Side of the broad-phase grid cells over the capsules, in m (physics.md 3.4: 10 cm).
+pub const BROAD_PHASE_CELL_M: f32 = 0.1;
+
+/// Extra inflation in m of every capsule's x-y bounds in the broad phase. Collision margins up to this value use the
+/// broad phase; larger margins fall back to testing every capsule (correct, slower).
+pub const BROAD_PHASE_SLACK_M: f32 = 0.03;
+
+/// Closest point to `p` on the segment `a + t ab`, `t` in [0, 1]; `inv_len2` = 1 / |ab|^2 (0 if degenerate).
+#[inline]
+fn closest_on_segment(p: Vec3, a: Vec3, ab: Vec3, inv_len2: f32) -> Vec3 {
+    // t = clamp(dot(p - a, b - a) / |b - a|^2, 0, 1), c = a + t (b - a) (physics.md 3.4).
+    let t = ((p - a).dot(ab) * inv_len2).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+/// A capsule with the quantities its hot-loop test needs precomputed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct CapsuleData {
+    a: Vec3,
+    ab: Vec3,
+    inv_len2: f32,
+    radius_m: f32,
+    /// Highest z of the capsule surface, m.
+    top_z_m: f32,
+}
+
+impl CapsuleData {
+    fn new(c: &Capsule) -> CapsuleData {
+        let (a, b) = (c.segment.a, c.segment.b);
+        let ab = b - a;
+        let len2 = ab.length_squared();
+        CapsuleData {
+            a,
+            ab,
+            inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
+            radius_m: c.radius,
+            top_z_m: a.z.max(b.z) + c.radius,
+        }
+    }
+
+    #[inline]
+    fn closest_axis_point(&self, p: Vec3) -> Vec3 {
+        closest_on_segment(p, self.a, self.ab, self.inv_len2)
+    }
+}
+
+/// Signed distance in m from `p` to the surface of `capsule` (negative inside), closed form (physics.md 3.4).
+pub fn capsule_signed_distance_m(capsule: &Capsule, p: Vec3) -> f32 {
+    let d = CapsuleData::new(capsule);
+    (p - d.closest_axis_point(p)).length() - d.radius_m
+}
+
+/// The point of the surface of `capsule` closest to `p` (inside or outside), closed form. A point exactly on the
+/// axis is projected along +z.
+pub fn capsule_closest_surface_point(capsule: &Capsule, p: Vec3) -> Vec3 {
+    let d = CapsuleData::new(capsule);
+    let c = d.closest_axis_point(p);
+    let n = (p - c).try_normalize().unwrap_or(Vec3::Z);
+    c + n * d.radius_m
+}
+
+/// 2-D uniform grid over the capsules' inflated x-y bounds: per cell the ids of capsules that may touch it.
+#[derive(Clone, Debug, PartialEq)]
+struct CapsuleGrid {
+    origin: Vec2,
+    n_cx: usize,
+    n_cy: usize,
+    /// CSR offsets: the capsules of cell `k` are `items[cell_start[k]..cell_start[k + 1]]`.
+    cell_start: Vec<u32>,
+    items: Vec<u32>,
+    /// Highest capsule top z in each cell, m (`-inf` for an empty cell).
+    cell_top_z_m: Vec<f32>,
+}
+
+impl CapsuleGrid {
+    fn build(caps: &[CapsuleData]) -> CapsuleGrid {
+        if caps.is_empty() {
+            return CapsuleGrid {
+                origin: Vec2::ZERO,
+                n_cx: 0,
+                n_cy: 0,
+                cell_start: vec![0],
+                items: Vec::new(),
+                cell_top_z_m: Vec::new(),
+            };
+        }
+        let bounds: Vec<(Vec2, Vec2)> = caps
+            .iter()
+            .map(|c| {
+                let b = c.a + c.ab;
+                let r = c.radius_m + BROAD_PHASE_SLACK_M;
+                (
+                    c.a.min(b).truncate() - Vec2::splat(r),
+                    c.a.max(b).truncate() + Vec2::splat(r),
+                )
+            })
+            .collect();
+        let lo = bounds
+            .iter()
+            .fold(Vec2::splat(f32::INFINITY), |m, b| m.min(b.0));
+        let hi = bounds
+            .iter()
+            .fold(Vec2::splat(f32::NEG_INFINITY), |m, b| m.max(b.1));
+        let n_cx = (((hi.x - lo.x) / BROAD_PHASE_CELL_M).ceil() as usize).max(1);
+        let n_cy = (((hi.y - lo.y) / BROAD_PHASE_CELL_M).ceil() as usize).max(1);
+        let cell_of = |v: f32, o: f32, n: usize| {
+            (((v - o) / BROAD_PHASE_CELL_M).floor().max(0.0) as usize).min(n - 1)
+        };
+        let mut per_cell: Vec<Vec<u32>> = vec![Vec::new(); n_cx * n_cy];
+        for (k, (bmin, bmax)) in bounds.iter().enumerate() {
+            for cy in cell_of(bmin.y, lo.y, n_cy)..=cell_of(bmax.y, lo.y, n_cy) {
+                for cx in cell_of(bmin.x, lo.x, n_cx)..=cell_of(bmax.x, lo.x, n_cx) {
+                    per_cell[cy * n_cx + cx].push(k as u32);
+                }
+            }
+        }
+        let mut cell_start = Vec::with_capacity(per_cell.len() + 1);
+        let mut items = Vec::new();
+        let mut cell_top_z_m = Vec::with_capacity(per_cell.len());
+        cell_start.push(0);
+        for cell in &per_cell {
+            items.extend_from_slice(cell);
+            cell_start.push(items.len() as u32);
+            cell_top_z_m.push(
+                cell.iter()
+                    .map(|&k| caps[k as usize].top_z_m)
+                    .fold(f32::NEG_INFINITY, f32::max),
+            );
+        }
+        CapsuleGrid {
+            origin: lo,
+            n_cx,
+            n_cy,
+            cell_start,
+            items,
+            cell_top_z_m,
+        }
+    }
+
+    /// The cell containing `p` in x-y, if inside the grid.
+    #[inline]
+    fn cell(&self, p: Vec3) -> Option<usize> {
+        let fx = (p.x - self.origin.x) / BROAD_PHASE_CELL_M;
+        let fy = (p.y - self.origin.y) / BROAD_PHASE_CELL_M;
+        // Written so that NaN coordinates also fail the test.
+        if !(fx >= 0.0 && fy >= 0.0 && fx < self.n_cx as f32 && fy < self.n_cy as f32) {
+            return None;
+        }
+        Some(fy as usize * self.n_cx + fx as usize)
+    }
+}
+
+/// All static colliders plus a capsule broad phase built once (the body is frozen during a rollout).
+#[derive(Clone, Debug)]
+pub struct CollisionWorld {
+    capsules: Vec<Capsule>,
+    capsule_data: Vec<CapsuleData>,
+    grid: CapsuleGrid,
+    boxes: Vec<BoxCollider>,
+    planes: Vec<Plane>,
+}
+
+impl CollisionWorld {
+    /// Builds the world: static `capsules` (body parts), axis-aligned `boxes` (the mattress) and an optional floor
+    /// plane at `floor_z` (solid below).
+    ///
+    /// Capsules are treated as resting on something: below its axis a capsule's cross-section is extruded straight
+    /// down by its radius, so a vertex never gets wedged under a body part (contact normals with n_z >= 0,
+    /// physics.md 3.4). [`CollisionWorld::penetration_depth_m`] still measures against the true capsule.
+    pub fn new(
+        capsules: Vec<Capsule>,
+        boxes: Vec<BoxCollider>,
+        floor_z: Option<f32>,
+    ) -> CollisionWorld {
+        let capsule_data: Vec<CapsuleData> = capsules.iter().map(CapsuleData::new).collect();
+        let grid = CapsuleGrid::build(&capsule_data);
+        CollisionWorld {
+            capsules,
+            capsule_data,
+            grid,
+            boxes,
+            planes: floor_z.map(Plane::floor).into_iter().collect(),
+        }
+    }
+
+    /// Adds further half-space colliders (after the floor, in the given order).
+    pub fn with_planes(mut self, planes: Vec<Plane>) -> CollisionWorld {
+        self.planes.extend(planes);
+        self
+    }
+
+    /// The static capsules.
+    pub fn capsules(&self) -> &[Capsule] {
+        &self.capsules
+    }
+
+    /// The boxes.
+    pub fn boxes(&self) -> &[BoxCollider] {
+        &self.boxes
+    }
+
+    /// The half-spaces (the floor first, if any).
+    pub fn planes(&self) -> &[Plane] {
+        &self.planes
+    }
+
+    /// Depth in m of `p` inside the deepest static shape (capsule, box, half-space), 0 if outside. Measured to the
+    /// true surface, not the margin shell.
+    pub fn penetration_depth_m(&self, p: Vec3) -> f32 {
+        let mut depth = 0.0f32;
+        for c in &self.capsule_data {
+            depth = depth.max(c.radius_m - (p - c.closest_axis_point(p)).length());
+        }
+        for b in &self.boxes {
+            let inside = (p - b.min).min(b.max - p);
+            if inside.cmpgt(Vec3::ZERO).all() {
+                depth = depth.max(inside.min_element());
+            }
+        }
+        for pl in &self.planes {
+            depth = depth.max(pl.offset_m - pl.normal.dot(p));
+        }
+        depth
+    }
+
+    /// Projects one free vertex `p` out of every static collider (boxes, planes, candidate capsules, in that order)
+    /// with friction against `x_prev`. Returns the number of contacts.
+    #[inline]
+    pub(crate) fn resolve_static(&self, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> u32 {
+        let mut contacts = 0;
+        for b in &self.boxes {
+            contacts += resolve_box(b, p, x_prev, margin, mu) as u32;
+        }
+        for pl in &self.planes {
+            contacts += resolve_plane(pl, p, x_prev, margin, mu) as u32;
+        }
+        if self.capsule_data.is_empty() {
+            return contacts;
+        }
+        if margin > BROAD_PHASE_SLACK_M {
+            for c in &self.capsule_data {
+                contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
+            }
+            return contacts;
+        }
+        if let Some(cell) = self.grid.cell(*p) {
+            // z test: nothing in this cell reaches up to the vertex.
+            if p.z > self.grid.cell_top_z_m[cell] + margin {
+                return contacts;
+            }
+            let range =
+                self.grid.cell_start[cell] as usize..self.grid.cell_start[cell + 1] as usize;
+            for &k in &self.grid.items[range] {
+                let c = &self.capsule_data[k as usize];
+                if p.z <= c.top_z_m + margin {
+                    contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
+                }
+            }
+        }
+        contacts
+    }
+}
+
+/// Position-level Coulomb friction (module doc): `surface_motion` is the collider's displacement over the substep.
+#[inline]
+fn apply_friction(
+    p: &mut Vec3,
+    x_prev: Vec3,
+    surface_motion: Vec3,
+    normal: Vec3,
+    depth: f32,
+    mu: f32,
+) {
+    let dx = *p - x_prev - surface_motion;
+    let dx_t = dx - normal * dx.dot(normal);
+    let limit = mu * depth;
+    let lt2 = dx_t.length_squared();
+    if lt2 <= limit * limit {
+        // Static friction: |dx_t| <= mu * depth, remove the tangential displacement.
+        *p -= dx_t;
+    } else {
+        // Kinetic friction: shorten the tangential displacement by mu * depth.
+        *p -= dx_t * (limit / lt2.sqrt());
+    }
+}
+
+/// Box: push out through the face the vertex entered by (the face of the inflated box first crossed by the segment
+/// `x_prev -> p`, ray-slab test), or through the nearest face if `x_prev` was already inside.
+#[inline]
+fn resolve_box(b: &BoxCollider, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> bool {
+    let lo = b.min - Vec3::splat(margin);
+    let hi = b.max + Vec3::splat(margin);
+    if !(p.cmpgt(lo).all() && p.cmplt(hi).all()) {
+        return false;
+    }
+    let (pc, pp) = (p.to_array(), x_prev.to_array());
+    let (lo_a, hi_a) = (lo.to_array(), hi.to_array());
+    // (axis, +1 for the upper face / -1 for the lower face, entry parameter t).
+    let mut face: Option<(usize, f32, f32)> = None;
+    for k in 0..3 {
+        let candidate = if pp[k] <= lo_a[k] {
+            // pc > lo >= pp, so the denominator is positive.
+            Some((k, -1.0, (lo_a[k] - pp[k]) / (pc[k] - pp[k])))
+        } else if pp[k] >= hi_a[k] {
+            Some((k, 1.0, (pp[k] - hi_a[k]) / (pp[k] - pc[k])))
+        } else {
+            None
+        };
+        if let Some(c) = candidate
+            && face.is_none_or(|f| c.2 > f.2)
+        {
+            face = Some(c);
+        }
+    }
+    let (axis, side) = match face {
+        Some((k, s, _)) => (k, s),
+        None => {
+            // Already inside at the substep start: nearest face of the current position (first axis wins ties).
+            let mut best = (0usize, -1.0f32, f32::INFINITY);
+            for k in 0..3 {
+                let d_lo = pc[k] - lo_a[k];
+                let d_hi = hi_a[k] - pc[k];
+                if d_lo < best.2 {
+                    best = (k, -1.0, d_lo);
+                }
+                if d_hi < best.2 {
+                    best = (k, 1.0, d_hi);
+                }
+            }
+            (best.0, best.1)
+        }
+    };
+    let target = if side > 0.0 { hi_a[axis] } else { lo_a[axis] };
+    let depth = (target - pc[axis]).abs();
+    let mut q = pc;
+    q[axis] = target;
+    *p = Vec3::from_array(q);
+    let mut normal = [0.0f32; 3];
+    normal[axis] = side;
+    apply_friction(p, x_prev, Vec3::ZERO, Vec3::from_array(normal), depth, mu);
+    true
+}
+
+/// Half-space: push out along its normal to `margin` above the surface.
+#[inline]
+fn resolve_plane(pl: &Plane, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> bool {
+    let gap = pl.normal.dot(*p) - pl.offset_m - margin;
+    if gap >= 0.0 {
+        return false;
+    }
+    *p -= pl.normal * gap;
+    apply_friction(p, x_prev, Vec3::ZERO, pl.normal, -gap, mu);
+    true
+}
+
+/// Static capsule with the under-bulge treated as solid: for a vertex below the closest axis point (but above the
+/// capsule's bottom) only the horizontal offset counts, so the contact normal has n_z >= 0 (physics.md 3.4).
+#[inline]
+fn resolve_capsule(c: &CapsuleData, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> bool {
+    let reach = c.radius_m + margin;
+    let axis_point = c.closest_axis_point(*p);
+    let mut delta = *p - axis_point;
+    let clamped = delta.z < 0.0 && delta.z >= -reach;
+    if clamped {
+        delta.z = 0.0;
+    }
+    let dist2 = delta.length_squared();
+    if dist2 >= reach * reach {
+        return false;
+    }
+    let dist = dist2.sqrt();
+    let normal = if dist > 1e-9 {
+        delta / dist
+    } else if clamped {
+        // Exactly under the axis: leave sideways, perpendicular to the axis (or along +x for a vertical axis).
+        Vec3::Z.cross(c.ab).try_normalize().unwrap_or(Vec3::X)
+    } else {
+        Vec3::Z
+    };
+    let depth = reach - dist;
+    *p += normal * depth;
+    apply_friction(p, x_prev, Vec3::ZERO, normal, depth, mu);
+    true
+}
+
+/// Kinematic sphere moving from `centre_prev` to `centre` during the substep; friction acts on the vertex motion
+/// relative to the sphere's.
+#[inline]
+pub(crate) fn resolve_sphere(
+    centre_prev: Vec3,
+    centre: Vec3,
+    radius_m: f32,
+    p: &mut Vec3,
+    x_prev: Vec3,
+    margin: f32,
+    mu: f32,
+) -> bool {
+    let reach = radius_m + margin;
+    let delta = *p - centre;
+    let dist2 = delta.length_squared();
+    if dist2 >= reach * reach {
+        return false;
+    }
+    let dist = dist2.sqrt();
+    let normal = if dist > 1e-9 { delta / dist } else { Vec3::Z };
+    let depth = reach - dist;
+    *p += normal * depth;
+    apply_friction(p, x_prev, centre - centre_prev, normal, depth, mu);
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parry3d::math::Pose;
+    use parry3d::query::PointQuery;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_vec(rng: &mut ChaCha8Rng, half: f32) -> Vec3 {
+        Vec3::new(
+            rng.random_range(-half..half),
+            rng.random_range(-half..half),
+            rng.random_range(-half..half),
+        )
+    }
+
+    #[test]
+    fn closed_form_capsule_matches_parry_point_query() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut max_diff = 0.0f32;
+        for _ in 0..50 {
+            let a = random_vec(&mut rng, 0.5);
+            let b = random_vec(&mut rng, 0.5);
+            let capsule = Capsule::new(a, b, rng.random_range(0.02..0.15));
+            for _ in 0..100 {
+                let p = (a + b) * 0.5 + random_vec(&mut rng, 0.6);
+                let proj = capsule.project_point(&Pose::IDENTITY, p, false);
+                let ours = capsule_closest_surface_point(&capsule, p);
+                max_diff = max_diff.max((proj.point - ours).length());
+                let sd = capsule_signed_distance_m(&capsule, p);
+                let parry_dist = capsule.distance_to_point(&Pose::IDENTITY, p, true);
+                if sd >= 0.0 {
+                    max_diff = max_diff.max((sd - parry_dist).abs());
+                    assert!(!proj.is_inside);
+                } else {
+                    // Inside: parry's solid distance is 0; the depth equals the distance to the projected surface.
+                    assert_eq!(parry_dist, 0.0);
+                    assert!(proj.is_inside);
+                    max_diff = max_diff.max((-sd - (proj.point - p).length()).abs());
+                }
+            }
+        }
+        assert!(max_diff < 1e-5, "max diff {max_diff} m");
+    }
+
+    fn mattress() -> BoxCollider {
+        BoxCollider {
+            min: Vec3::new(-0.44, -1.05, 0.43),
+            max: Vec3::new(0.44, 1.05, 0.58),
+        }
+    }
+
+    #[test]
+    fn box_pushes_a_vertex_out_through_the_face_it_entered() {
+        let b = mattress();
+        let m = 0.006;
+        // (start just outside the margin shell, motion into the box, expected exit coordinate).
+        let cases = [
+            (
+                Vec3::new(0.3, 0.9, 0.59),
+                Vec3::new(0.0, 0.0, -0.02),
+                2,
+                0.58 + m,
+            ), // top, near the +x +y corner
+            (
+                Vec3::new(0.45, 1.0, 0.44),
+                Vec3::new(-0.02, 0.0, 0.0),
+                0,
+                0.44 + m,
+            ), // +x, near the bottom
+            (
+                Vec3::new(-0.45, -1.0, 0.57),
+                Vec3::new(0.02, 0.0, 0.0),
+                0,
+                -0.44 - m,
+            ), // -x
+            (
+                Vec3::new(0.4, 1.06, 0.5),
+                Vec3::new(0.0, -0.03, 0.0),
+                1,
+                1.05 + m,
+            ), // +y, near +x
+            (
+                Vec3::new(-0.4, -1.06, 0.45),
+                Vec3::new(0.0, 0.03, 0.0),
+                1,
+                -1.05 - m,
+            ), // -y
+            // Diagonal entry across the top near the +y end: it crosses the top face first.
+            (
+                Vec3::new(0.0, 1.03, 0.59),
+                Vec3::new(0.0, 0.01, -0.03),
+                2,
+                0.58 + m,
+            ),
+        ];
+        for (start, motion, axis, exit) in cases {
+            let mut p = start + motion;
+            assert!(
+                resolve_box(&b, &mut p, start, m, 0.0),
+                "no contact for {start}"
+            );
+            assert!((p[axis] - exit).abs() < 1e-6, "start {start}: got {p}");
+            // Not teleported: with mu = 0 only the normal coordinate changed.
+            for k in 0..3 {
+                if k != axis {
+                    assert!(
+                        (p[k] - (start + motion)[k]).abs() < 1e-6,
+                        "start {start}: got {p}"
+                    );
+                }
+            }
+            assert!((p - start).length() < 0.05);
+        }
+    }
+
+    #[test]
+    fn box_uses_the_nearest_face_when_already_inside() {
+        let b = mattress();
+        let mut p = Vec3::new(0.43, 0.0, 0.5);
+        let p0 = p;
+        assert!(resolve_box(&b, &mut p, p0, 0.006, 0.5));
+        assert!((p - Vec3::new(0.446, 0.0, 0.5)).length() < 1e-6);
+    }
+
+    #[test]
+    fn capsule_pushes_under_bulge_sideways_and_top_upward() {
+        let c = CapsuleData::new(&Capsule::new(
+            Vec3::new(0.0, -0.2, 0.7),
+            Vec3::new(0.0, 0.2, 0.7),
+            0.05,
+        ));
+        // Above the axis: pushed radially.
+        let mut p = Vec3::new(0.0, 0.0, 0.74);
+        let p0 = p;
+        assert!(resolve_capsule(&c, &mut p, p0, 0.006, 0.0));
+        assert!((p - Vec3::new(0.0, 0.0, 0.756)).length() < 1e-6);
+        // Below the axis: pushed horizontally, height kept.
+        let mut p = Vec3::new(0.03, 0.0, 0.67);
+        let p0 = p;
+        assert!(resolve_capsule(&c, &mut p, p0, 0.006, 0.0));
+        assert!((p - Vec3::new(0.056, 0.0, 0.67)).length() < 1e-6);
+        // Below the capsule's bottom: untouched.
+        let mut p = Vec3::new(0.0, 0.0, 0.63);
+        let p0 = p;
+        assert!(!resolve_capsule(&c, &mut p, p0, 0.006, 0.0));
+    }
+
+    #[test]
+    fn friction_sticks_below_the_cone_and_slides_above_it() {
+        let n = Vec3::Z;
+        // Tangential motion 1 mm, depth 4 mm, mu 0.5: limit 2 mm, sticks.
+        let mut p = Vec3::new(0.001, 0.0, 0.0);
+        apply_friction(&mut p, Vec3::ZERO, Vec3::ZERO, n, 0.004, 0.5);
+        assert!(p.length() < 1e-9);
+        // Tangential motion 5 mm: shortened by 2 mm.
+        let mut p = Vec3::new(0.005, 0.0, 0.0);
+        apply_friction(&mut p, Vec3::ZERO, Vec3::ZERO, n, 0.004, 0.5);
+        assert!((p.x - 0.003).abs() < 1e-7 && p.y == 0.0 && p.z == 0.0);
+    }
+
+    #[test]
+    fn broad_phase_finds_the_same_contacts_as_testing_every_capsule() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let capsules: Vec<Capsule> = (0..15)
+            .map(|_| {
+                let a = Vec3::new(
+                    rng.random_range(-0.4..0.4),
+                    rng.random_range(-0.9..0.9),
+                    0.65,
+                );
+                let b = a + Vec3::new(
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.3..0.3),
+                    0.02,
+                );
+                Capsule::new(a, b, rng.random_range(0.03..0.1))
+            })
+            .collect();
+        let world = CollisionWorld::new(capsules, vec![], None);
+        for _ in 0..5000 {
+            let p0 = Vec3::new(
+                rng.random_range(-0.7..0.7),
+                rng.random_range(-1.3..1.3),
+                rng.random_range(0.5..0.9),
+            );
+            let mut with_grid = p0;
+            world.resolve_static(&mut with_grid, p0, 0.006, 0.5);
+            let mut brute = p0;
+            for c in &world.capsule_data {
+                resolve_capsule(c, &mut brute, p0, 0.006, 0.5);
+            }
+            assert_eq!(
+                with_grid.to_array().map(f32::to_bits),
+                brute.to_array().map(f32::to_bits),
+                "at {p0}"
+            );
+        }
+    }
+
+    #[test]
+    fn penetration_depth_measures_the_true_surfaces() {
+        let cap = Capsule::new(Vec3::new(0.0, -0.2, 0.7), Vec3::new(0.0, 0.2, 0.7), 0.05);
+        let world = CollisionWorld::new(vec![cap], vec![mattress()], Some(0.0));
+        assert!((world.penetration_depth_m(Vec3::new(0.0, 0.0, 0.72)) - 0.03).abs() < 1e-6);
+        assert!((world.penetration_depth_m(Vec3::new(0.0, 0.5, 0.57)) - 0.01).abs() < 1e-6);
+        assert!((world.penetration_depth_m(Vec3::new(2.0, 0.0, -0.004)) - 0.004).abs() < 1e-6);
+        assert_eq!(
+            world.penetration_depth_m(Vec3::new(0.0, 0.0, 0.5801 + 0.0)),
+            0.0
+        );
+        assert_eq!(world.penetration_depth_m(Vec3::new(0.0, 0.0, 0.76)), 0.0);
+    }
+}
