@@ -1,1 +1,8 @@
-//! Cross-crate integration tests: determinism, golden digests, pipeline.
+//! Cross-crate integration tests: drop coverage, penetration, convergence with substeps, determinism.
+
+mod integration {
+    mod convergence;
+    mod determinism;
+    mod drop;
+    mod penetration;
+}

@@ -1,0 +1,40 @@
+//! One module per subcommand.
+
+mod sim;
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+
+use crate::args::{Args, Command};
+use crate::config::Config;
+
+/// Loads the configuration (defaults, then `--config`, then global flags) and runs the subcommand.
+pub fn dispatch(args: Args) -> Result<ExitCode> {
+    let mut config = match &args.config {
+        Some(path) => Config::load(path)?,
+        None => Config::default(),
+    };
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if let Some(threads) = args.threads {
+        if threads == 0 {
+            anyhow::bail!("--threads must be at least 1");
+        }
+        // Ignore the error of a second initialisation (tests call run() repeatedly in one process).
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global();
+    }
+    match args.command {
+        Command::Sim(sim) => sim::run(config, &sim, args.json),
+        Command::Config => {
+            print!("{}", Config::default_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Parses a target name, alias or code, with a one-line error listing the valid names.
+pub(crate) fn parse_target(text: &str) -> Result<human::Target> {
+    text.parse::<human::Target>().map_err(|e| anyhow::anyhow!("--target: {e}"))
+}

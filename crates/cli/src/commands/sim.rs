@@ -1,0 +1,212 @@
+//! `bedding sim`: one rollout with a reward breakdown, optionally as JSON and as a picture.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use human::PointClass;
+use serde_json::json;
+use task::{Action, Outcome, PoseMode, Rollout, Scene, SceneSpec, rollout};
+
+use crate::args::{PoseArg, SimArgs};
+use crate::config::Config;
+use crate::render::{PointState, RolloutPicture, render_rollout_png};
+
+/// Runs `bedding sim`.
+pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<ExitCode> {
+    let action: Action = args.action.parse().map_err(|e| anyhow::anyhow!("--action: {e}"))?;
+    if let Some(t) = &args.target {
+        config.target = super::parse_target(t)?;
+    }
+    if let Some(n) = args.substeps {
+        config.physics.substeps = n;
+    }
+    config.validate()?;
+    let spec = SceneSpec {
+        target: config.target,
+        pose: match args.pose {
+            PoseArg::Nominal => PoseMode::Nominal,
+            PoseArg::Random => PoseMode::Random,
+        },
+        vary_blanket: args.vary_blanket,
+        vary_body: args.vary_body,
+    };
+    let t0 = Instant::now();
+    let scene = Scene::build(&config.task(), spec, config.seed)?;
+    let scene_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t1 = Instant::now();
+    let result = rollout(&scene, &action);
+    let rollout_ms = t1.elapsed().as_secs_f64() * 1e3;
+
+    if let Some(path) = &args.png {
+        let png = picture(&scene, &result).context("rendering the picture")?;
+        crate::io::write_atomic(path, &png)?;
+    }
+    if json_output {
+        println!("{}", report_json(&scene, &result, scene_ms, rollout_ms));
+    } else {
+        print!("{}", report_text(&scene, &result, scene_ms, rollout_ms));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn outcome_json(outcome: &Outcome) -> (String, serde_json::Value) {
+    match outcome {
+        Outcome::Completed => ("completed".into(), serde_json::Value::Null),
+        Outcome::Diverged { step, phase, reason } => {
+            ("diverged".into(), json!({ "step": step, "phase": phase, "reason": reason }))
+        }
+    }
+}
+
+/// The JSON report: one object (field list in the README).
+pub fn report_json(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -> serde_json::Value {
+    let (outcome, diverged) = outcome_json(&r.outcome);
+    let c = &r.counts;
+    json!({
+        "target": scene.spec.target,
+        "seed": scene.seed,
+        "pose": scene.spec.pose,
+        "vary_blanket": scene.spec.vary_blanket,
+        "vary_body": scene.spec.vary_body,
+        "action": r.action.unit(),
+        "grasp_m": r.grasp_m,
+        "grasped_vertex_m": r.grasped_vertex_m,
+        "release_m": r.release_m,
+        "reward": {
+            "total": r.reward.total,
+            "uncover_target": r.reward.uncover_target,
+            "uncover_nontarget": r.reward.uncover_nontarget,
+            "cover_head": r.reward.cover_head,
+            "distance": r.reward.distance,
+        },
+        "counts": {
+            "target_total": c.target_total,
+            "target_uncovered": c.target_uncovered,
+            "nontarget_total": c.nontarget_total,
+            "nontarget_uncovered": c.nontarget_uncovered,
+            "head_total": c.head_total,
+            "head_covered": c.head_covered,
+            "nontarget_pruned": c.nontarget_pruned,
+            "head_pruned": c.head_pruned,
+        },
+        "tp": r.metrics.tp,
+        "fp": r.metrics.fp,
+        "fn": r.metrics.fn_,
+        "f1": r.metrics.f1,
+        "outcome": outcome,
+        "diverged": diverged,
+        "clipped": r.clipped,
+        "nearest_vertex_m": r.nearest_vertex_m,
+        "observation": scene.observation.0,
+        "steps": { "lift": r.steps.lift, "move": r.steps.r#move, "hold": r.steps.hold, "settle": r.steps.settle },
+        "substeps": scene.config.physics.substeps,
+        "timing_ms": { "scene": scene_ms, "rollout": rollout_ms },
+    })
+}
+
+/// The short human-readable breakdown.
+pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -> String {
+    let c = &r.counts;
+    let m = &r.metrics;
+    let pose = match scene.spec.pose {
+        PoseMode::Nominal => "nominal pose",
+        PoseMode::Random => "random pose",
+    };
+    let pull = ((r.release_m[0] - r.grasped_vertex_m[0]).powi(2) + (r.release_m[1] - r.grasped_vertex_m[1]).powi(2)).sqrt();
+    let outcome = match &r.outcome {
+        Outcome::Completed => "completed".to_string(),
+        Outcome::Diverged { step, phase, reason } => format!("DIVERGED at step {step} ({phase:?}): {reason}"),
+    };
+    let mut s = String::new();
+    s += &format!("target {}   seed {} ({pose})   action {}\n", scene.spec.target, scene.seed, r.action);
+    s += &format!(
+        "  grasp    ({:+.3}, {:+.3}) m -> vertex ({:+.3}, {:+.3}) m, {:.1} cm away{}\n",
+        r.grasp_m[0],
+        r.grasp_m[1],
+        r.grasped_vertex_m[0],
+        r.grasped_vertex_m[1],
+        r.nearest_vertex_m * 100.0,
+        if r.clipped { "  [clipped: no vertex within 2.8 cm]" } else { "" }
+    );
+    s += &format!("  release  ({:+.3}, {:+.3}) m, pull {:.2} m\n", r.release_m[0], r.release_m[1], pull);
+    s += &format!(
+        "  reward   {:.1} = target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1}\n",
+        r.reward.total, r.reward.uncover_target, r.reward.uncover_nontarget, r.reward.cover_head, r.reward.distance
+    );
+    s += &format!(
+        "  points   target {}/{} uncovered; non-target {}/{} uncovered ({} pruned); head {}/{} covered ({} pruned)\n",
+        c.target_uncovered,
+        c.target_total,
+        c.nontarget_uncovered,
+        c.nontarget_total,
+        c.nontarget_pruned,
+        c.head_covered,
+        c.head_total,
+        c.head_pruned
+    );
+    s += &format!("  F1       {:.3} (TP {}, FP {}, FN {})   outcome {outcome}\n", m.f1, m.tp, m.fp, m.fn_);
+    s += &format!(
+        "  steps    lift {}, move {}, hold {}, settle {} (x {} substeps)   time: scene {:.0} ms, rollout {:.0} ms\n",
+        r.steps.lift,
+        r.steps.r#move,
+        r.steps.hold,
+        r.steps.settle,
+        scene.config.physics.substeps,
+        scene_ms,
+        rollout_ms
+    );
+    s
+}
+
+fn point_state(class: PointClass, covered: bool) -> PointState {
+    match (class, covered) {
+        (PointClass::Head, false) => PointState::Head,
+        (PointClass::Head, true) => PointState::HeadCovered,
+        (PointClass::Target, false) => PointState::TargetUncovered,
+        (PointClass::Target, true) => PointState::TargetCovered,
+        (PointClass::NonTarget, false) => PointState::NonTargetUncovered,
+        (PointClass::NonTarget, true) => PointState::NonTargetCovered,
+    }
+}
+
+/// Renders the before/after picture of a rollout.
+pub fn picture(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
+    let before: Vec<[f32; 3]> = scene.cloth.positions.iter().map(|p| p.to_array()).collect();
+    let after: Vec<[f32; 3]> = r.cloth.positions.iter().map(|p| p.to_array()).collect();
+    let capsules: Vec<([f32; 3], [f32; 3], f32)> = scene
+        .body
+        .capsules()
+        .iter()
+        .map(|(_, c)| (c.segment.a.to_array(), c.segment.b.to_array(), c.radius))
+        .collect();
+    let points: Vec<[f32; 3]> = scene.points.positions.iter().map(|p| p.to_array()).collect();
+    let states_before: Vec<PointState> = scene.classes.iter().zip(&scene.covered).map(|(&c, &v)| point_state(c, v)).collect();
+    let states_after: Vec<PointState> = scene.classes.iter().zip(&r.covered).map(|(&c, &v)| point_state(c, v)).collect();
+    let bed = &scene.config.bed;
+    let picture = RolloutPicture {
+        bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
+        mattress_top_z_m: bed.top_z_m,
+        triangles: scene.mesh.triangles(),
+        blanket_before: &before,
+        blanket_after: &after,
+        body_capsules: &capsules,
+        points: &points,
+        states_before: &states_before,
+        states_after: &states_after,
+        grasp_m: r.grasped_vertex_m,
+        release_m: r.release_m,
+        title: format!("target: {}   seed {}   action {}", scene.spec.target, scene.seed, r.action),
+        caption: format!(
+            "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
+            r.reward.total,
+            r.reward.uncover_target,
+            r.reward.uncover_nontarget,
+            r.reward.cover_head,
+            r.reward.distance,
+            r.metrics.f1,
+            if matches!(r.outcome, Outcome::Completed) { "" } else { "   DIVERGED" }
+        ),
+    };
+    render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))
+}

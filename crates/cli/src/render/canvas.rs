@@ -1,0 +1,420 @@
+//! Drawing primitives over tiny-skia: colours, dots, strokes, arrows and 8x8 bitmap text.
+
+use font8x8::UnicodeFonts;
+use tiny_skia::{
+    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Rect, Stroke, StrokeDash,
+    Transform,
+};
+
+/// A line segment between two pixel positions.
+pub(crate) type PxSegment = ((f32, f32), (f32, f32));
+
+/// An 8-bit sRGB colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Rgb(pub u8, pub u8, pub u8);
+
+impl Rgb {
+    /// The colour of a [`super::PointState`] legend entry.
+    pub fn from_array([r, g, b]: [u8; 3]) -> Rgb {
+        Rgb(r, g, b)
+    }
+
+    /// This colour with an opacity in [0, 1].
+    pub fn with_alpha(self, alpha: f32) -> Color {
+        let alpha_u8 = (alpha.clamp(0.0, 1.0) * 255.0).round() as u8;
+        Color::from_rgba8(self.0, self.1, self.2, alpha_u8)
+    }
+
+    /// This colour, opaque.
+    pub fn opaque(self) -> Color {
+        self.with_alpha(1.0)
+    }
+
+    /// Linear blend: `self` at `t = 0`, `other` at `t = 1`.
+    pub fn lerp(self, other: Rgb, t: f32) -> Rgb {
+        let t = t.clamp(0.0, 1.0);
+        let channel = |a: u8, b: u8| (a as f32 + (b as f32 - a as f32) * t).round() as u8;
+        Rgb(
+            channel(self.0, other.0),
+            channel(self.1, other.1),
+            channel(self.2, other.2),
+        )
+    }
+
+    /// Every channel multiplied by `factor` (clamped to [0, 1]).
+    pub fn scaled(self, factor: f32) -> Rgb {
+        let factor = factor.clamp(0.0, 1.0);
+        let channel = |a: u8| (a as f32 * factor).round() as u8;
+        Rgb(channel(self.0), channel(self.1), channel(self.2))
+    }
+}
+
+/// A solid paint.
+pub(crate) fn paint(color: Color, anti_alias: bool) -> Paint<'static> {
+    let mut paint = Paint::default();
+    paint.set_color(color);
+    paint.anti_alias = anti_alias;
+    paint
+}
+
+/// A stroke with round caps and joins, optionally dashed (dash and gap lengths in pixels).
+pub(crate) fn round_stroke(width_px: f32, dash_px: Option<[f32; 2]>) -> Stroke {
+    Stroke {
+        width: width_px,
+        line_cap: LineCap::Round,
+        line_join: LineJoin::Round,
+        dash: dash_px.and_then(|[on, off]| StrokeDash::new(vec![on, off], 0.0)),
+        ..Stroke::default()
+    }
+}
+
+/// Fills an axis-aligned rectangle; does nothing for an empty one.
+pub(crate) fn fill_rect(pixmap: &mut Pixmap, x: f32, y: f32, w: f32, h: f32, color: Color) {
+    if let Some(rect) = Rect::from_xywh(x, y, w, h) {
+        pixmap.fill_rect(rect, &paint(color, true), Transform::identity(), None);
+    }
+}
+
+/// Strokes the outline of an axis-aligned rectangle.
+pub(crate) fn stroke_rect(
+    pixmap: &mut Pixmap,
+    x: f32,
+    y: f32,
+    w: f32,
+    h: f32,
+    width_px: f32,
+    color: Color,
+) {
+    if let Some(rect) = Rect::from_xywh(x, y, w, h) {
+        let path = PathBuilder::from_rect(rect);
+        let stroke = Stroke {
+            width: width_px,
+            ..Stroke::default()
+        };
+        pixmap.stroke_path(
+            &path,
+            &paint(color, true),
+            &stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Fills a disc.
+pub(crate) fn fill_circle(pixmap: &mut Pixmap, cx: f32, cy: f32, radius_px: f32, color: Color) {
+    if let Some(path) = PathBuilder::from_circle(cx, cy, radius_px) {
+        pixmap.fill_path(
+            &path,
+            &paint(color, true),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Fills a closed polygon (at least three corners).
+pub(crate) fn fill_polygon(
+    pixmap: &mut Pixmap,
+    corners: &[(f32, f32)],
+    color: Color,
+    anti_alias: bool,
+) {
+    let Some((&(x0, y0), rest)) = corners.split_first() else {
+        return;
+    };
+    let mut builder = PathBuilder::new();
+    builder.move_to(x0, y0);
+    for &(x, y) in rest {
+        builder.line_to(x, y);
+    }
+    builder.close();
+    if let Some(path) = builder.finish() {
+        pixmap.fill_path(
+            &path,
+            &paint(color, anti_alias),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Strokes a set of separate line segments with one paint.
+pub(crate) fn stroke_segments(
+    pixmap: &mut Pixmap,
+    segments: &[PxSegment],
+    stroke: &Stroke,
+    color: Color,
+) {
+    let mut builder = PathBuilder::new();
+    for &((x0, y0), (x1, y1)) in segments {
+        builder.move_to(x0, y0);
+        builder.line_to(x1, y1);
+    }
+    if let Some(path) = builder.finish() {
+        pixmap.stroke_path(
+            &path,
+            &paint(color, true),
+            stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Strokes an open polyline.
+pub(crate) fn stroke_polyline(
+    pixmap: &mut Pixmap,
+    points: &[(f32, f32)],
+    stroke: &Stroke,
+    color: Color,
+) {
+    let Some((&(x0, y0), rest)) = points.split_first() else {
+        return;
+    };
+    if rest.is_empty() {
+        return;
+    }
+    let mut builder = PathBuilder::new();
+    builder.move_to(x0, y0);
+    for &(x, y) in rest {
+        builder.line_to(x, y);
+    }
+    if let Some(path) = builder.finish() {
+        pixmap.stroke_path(
+            &path,
+            &paint(color, true),
+            stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Draws a stadium: the segment `a`-`b` swept by a disc of radius `radius_px`.
+///
+/// This is the exact orthographic shadow of a capsule (see the module doc of `render`).
+pub(crate) fn fill_stadium(
+    pixmap: &mut Pixmap,
+    a: (f32, f32),
+    b: (f32, f32),
+    radius_px: f32,
+    color: Color,
+) {
+    let length_px = (b.0 - a.0).hypot(b.1 - a.1);
+    if length_px < 0.05 {
+        // A zero-length stroke draws nothing; the shadow of a sphere is a disc.
+        fill_circle(pixmap, a.0, a.1, radius_px, color);
+    } else {
+        stroke_segments(
+            pixmap,
+            &[(a, b)],
+            &round_stroke(2.0 * radius_px, None),
+            color,
+        );
+    }
+}
+
+/// Draws the grasp-to-release arrow: a ringed dot at the grasp point, a shaft and a filled
+/// arrowhead whose tip is the release point, all over a white halo so it reads on any
+/// background.
+pub(crate) fn draw_arrow(pixmap: &mut Pixmap, from: (f32, f32), to: (f32, f32), color: Rgb) {
+    let halo = Rgb(0xFF, 0xFF, 0xFF).with_alpha(0.9);
+    let (dx, dy) = (to.0 - from.0, to.1 - from.1);
+    let length_px = dx.hypot(dy);
+    let head_length_px = 18.0_f32.min(0.6 * length_px);
+    let head_half_width_px = 0.42 * head_length_px;
+    if length_px > 1.0 {
+        let (ux, uy) = (dx / length_px, dy / length_px);
+        let base = (to.0 - ux * head_length_px, to.1 - uy * head_length_px);
+        let head = [
+            to,
+            (
+                base.0 - uy * head_half_width_px,
+                base.1 + ux * head_half_width_px,
+            ),
+            (
+                base.0 + uy * head_half_width_px,
+                base.1 - ux * head_half_width_px,
+            ),
+        ];
+        // The shaft stops inside the head so its round cap does not poke out of the tip.
+        let shaft_end = (
+            to.0 - ux * 0.7 * head_length_px,
+            to.1 - uy * 0.7 * head_length_px,
+        );
+        stroke_segments(pixmap, &[(from, shaft_end)], &round_stroke(7.0, None), halo);
+        let mut halo_stroke = round_stroke(3.5, None);
+        halo_stroke.line_join = LineJoin::Miter;
+        let mut outline = head.to_vec();
+        outline.push(head[0]);
+        stroke_polyline(pixmap, &outline, &halo_stroke, halo);
+        stroke_segments(
+            pixmap,
+            &[(from, shaft_end)],
+            &round_stroke(3.0, None),
+            color.opaque(),
+        );
+        fill_polygon(pixmap, &head, color.opaque(), true);
+    }
+    fill_circle(pixmap, from.0, from.1, 8.0, halo);
+    fill_circle(pixmap, from.0, from.1, 6.5, color.opaque());
+    fill_circle(pixmap, from.0, from.1, 2.5, Rgb(0xFF, 0xFF, 0xFF).opaque());
+}
+
+/// Side of one glyph cell of the 8x8 font, before scaling, pixels.
+const GLYPH_PX: f32 = 8.0;
+
+/// Width of `text` drawn at integer `scale`, pixels.
+pub(crate) fn text_width_px(text: &str, scale: u32) -> f32 {
+    text.chars().count() as f32 * GLYPH_PX * scale as f32
+}
+
+/// The 8x8 bitmap of a character (rows top to bottom, bit 0 leftmost), `?` if unknown.
+fn glyph(character: char) -> [u8; 8] {
+    font8x8::BASIC_FONTS
+        .get(character)
+        .or_else(|| font8x8::LATIN_FONTS.get(character))
+        .or_else(|| font8x8::BASIC_FONTS.get('?'))
+        .unwrap_or([0; 8])
+}
+
+/// Draws `text` with its top-left corner at (`x`, `y`), each font pixel a `scale` x `scale`
+/// square; returns the width drawn, pixels.
+pub(crate) fn draw_text(
+    pixmap: &mut Pixmap,
+    text: &str,
+    x: f32,
+    y: f32,
+    scale: u32,
+    color: Rgb,
+) -> f32 {
+    let cell_px = scale as f32;
+    // Glyphs are snapped to whole pixels and drawn without anti-aliasing, so they stay crisp.
+    let (x, y) = (x.round(), y.round());
+    let ink = paint(color.opaque(), false);
+    for (column, character) in text.chars().enumerate() {
+        let left_px = x + column as f32 * GLYPH_PX * cell_px;
+        for (row, bits) in glyph(character).into_iter().enumerate() {
+            let top_px = y + row as f32 * cell_px;
+            // One rectangle per horizontal run of set bits.
+            let mut bit = 0;
+            while bit < 8 {
+                if bits & (1 << bit) == 0 {
+                    bit += 1;
+                    continue;
+                }
+                let run_start = bit;
+                while bit < 8 && bits & (1 << bit) != 0 {
+                    bit += 1;
+                }
+                let run_left_px = left_px + run_start as f32 * cell_px;
+                let run_width_px = (bit - run_start) as f32 * cell_px;
+                if let Some(rect) = Rect::from_xywh(run_left_px, top_px, run_width_px, cell_px) {
+                    pixmap.fill_rect(rect, &ink, Transform::identity(), None);
+                }
+            }
+        }
+    }
+    text_width_px(text, scale)
+}
+
+/// Draws `text` at `scale`, dropping to smaller scales and finally truncating with "..." so
+/// that it fits in `max_width_px`.
+pub(crate) fn draw_text_fitted(
+    pixmap: &mut Pixmap,
+    text: &str,
+    x: f32,
+    y: f32,
+    scale: u32,
+    max_width_px: f32,
+    color: Rgb,
+) {
+    let mut scale = scale.max(1);
+    while scale > 2 && text_width_px(text, scale) > max_width_px {
+        scale -= 1;
+    }
+    let max_chars = (max_width_px / (GLYPH_PX * scale as f32)).floor() as usize;
+    if text.chars().count() <= max_chars {
+        draw_text(pixmap, text, x, y, scale, color);
+    } else {
+        let kept: String = text.chars().take(max_chars.saturating_sub(3)).collect();
+        draw_text(pixmap, &format!("{kept}..."), x, y, scale, color);
+    }
+}
+
+/// Splits `text` into lines no wider than `max_width_px` at `scale`. Runs of two or more
+/// spaces separate fields (captions align "reward ...   F1 ..." that way): lines break
+/// between fields where possible, inside a field at single spaces otherwise, and a single
+/// over-long word gets a line of its own (it is truncated when drawn).
+pub(crate) fn wrap_words(text: &str, scale: u32, max_width_px: f32) -> Vec<String> {
+    let max_chars = ((max_width_px / (GLYPH_PX * scale as f32)).floor() as usize).max(1);
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for (separator, field) in split_fields(text) {
+        let line_chars = line.chars().count();
+        let joined_chars = line_chars + separator.chars().count() + field.chars().count();
+        if line.is_empty() || joined_chars <= max_chars {
+            if !line.is_empty() {
+                line.push_str(separator);
+            }
+            line.push_str(field);
+            if line.chars().count() <= max_chars {
+                continue;
+            }
+        } else {
+            lines.push(std::mem::take(&mut line));
+            line.push_str(field);
+            if line.chars().count() <= max_chars {
+                continue;
+            }
+        }
+        // The line is too long even for one field: break it at single spaces.
+        let mut wrapped = wrap_at_single_spaces(&line, max_chars);
+        line = wrapped.pop().unwrap_or_default();
+        lines.extend(wrapped);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+/// Splits `text` into (separator before, field) pairs, where fields are separated by runs
+/// of two or more spaces; single spaces stay inside a field. Leading and trailing spaces are
+/// dropped.
+fn split_fields(text: &str) -> Vec<(&str, &str)> {
+    let text = text.trim_matches(' ');
+    let mut fields = Vec::new();
+    let mut separator = "";
+    let mut rest = text;
+    while !rest.is_empty() {
+        let field_end = rest.find("  ").unwrap_or(rest.len());
+        fields.push((separator, &rest[..field_end]));
+        let after_field = &rest[field_end..];
+        let separator_len = after_field.len() - after_field.trim_start_matches(' ').len();
+        separator = &after_field[..separator_len];
+        rest = &after_field[separator_len..];
+    }
+    fields
+}
+
+/// Greedy word wrap of `text` at single spaces into lines of at most `max_chars`.
+fn wrap_at_single_spaces(text: &str, max_chars: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ').filter(|word| !word.is_empty()) {
+        let joined_chars = line.chars().count() + 1 + word.chars().count();
+        if !line.is_empty() && joined_chars > max_chars {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    lines.push(line);
+    lines
+}

@@ -1,0 +1,263 @@
+//! Task-level configuration: physics stepping, blanket drop, rollout schedule, and their validation.
+
+use std::fmt;
+
+use cloth::{ClothParams, GridSpec};
+use human::PoseConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::{Bed, RewardConfig};
+
+/// A configuration value that cannot be used, with the dotted name of the field.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigError {
+    /// Dotted field name, e.g. `physics.substeps`.
+    pub field: String,
+    /// What is wrong, lower case, e.g. `must be positive, got 0`.
+    pub problem: String,
+}
+
+impl ConfigError {
+    /// A new error for `field`.
+    pub fn new(field: impl Into<String>, problem: impl Into<String>) -> ConfigError {
+        ConfigError { field: field.into(), problem: problem.into() }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.field, self.problem)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// Err unless `v` is finite and > 0.
+pub(crate) fn positive(name: &str, v: f32) -> Result<(), ConfigError> {
+    if !v.is_finite() || v <= 0.0 {
+        return Err(ConfigError::new(name, format!("must be a positive finite number, got {v}")));
+    }
+    Ok(())
+}
+
+/// Err unless `v` is finite and >= 0.
+pub(crate) fn non_negative(name: &str, v: f32) -> Result<(), ConfigError> {
+    if !v.is_finite() || v < 0.0 {
+        return Err(ConfigError::new(name, format!("must be a finite number >= 0, got {v}")));
+    }
+    Ok(())
+}
+
+/// Err unless `lo <= hi` and both are finite.
+fn range(name: &str, r: [f32; 2]) -> Result<(), ConfigError> {
+    if !r[0].is_finite() || !r[1].is_finite() || r[0] > r[1] {
+        return Err(ConfigError::new(name, format!("must be a finite range [low, high] with low <= high, got {r:?}")));
+    }
+    Ok(())
+}
+
+/// Time stepping shared by the blanket drop and the rollout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhysicsConfig {
+    /// Control step, seconds (default: 0.01, the reference's `stepSimulation` time step). The gripper moves once
+    /// per control step.
+    pub control_step_s: f32,
+    /// XPBD substeps per control step (default: 6, i.e. 1.67 ms substeps). The convergence test compares N with
+    /// 2N and holds the difference within the chaos floor (physics.md 6 item 9).
+    pub substeps: u32,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig { control_step_s: 0.01, substeps: 6 }
+    }
+}
+
+/// The blanket drop and its optional pose noise (reference.md 5.3, 5.4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BlanketConfig {
+    /// Height of the flat blanket before the drop, metres (default: 1.5).
+    pub drop_height_m: f32,
+    /// Blanket centre in the bed plane before the drop, metres (default: (0, 0.2)).
+    pub centre_xy_m: [f32; 2],
+    /// Simulated time of the drop, seconds (default: 1.0, the reference's 100 steps of 10 ms).
+    pub drop_duration_s: f32,
+    /// After the drop, keep simulating until the blanket's RMS vertex speed falls below this, m/s (default: 0.01).
+    pub settled_rms_speed_m_s: f32,
+    /// At most this much extra simulated time for that settling, seconds (default: 2.0; 0 = the reference's fixed
+    /// 1 s drop).
+    pub settle_max_s: f32,
+    /// Range of the x offset drawn with `--vary-blanket`, metres (default: [-0.02, 0.02]).
+    pub noise_x_m: [f32; 2],
+    /// Range of the y offset drawn with `--vary-blanket`, metres (default: [-0.25, 0.05]).
+    pub noise_y_m: [f32; 2],
+    /// Range of the yaw drawn with `--vary-blanket`, degrees (default: [-45, 45]).
+    pub noise_yaw_deg: [f32; 2],
+}
+
+impl Default for BlanketConfig {
+    fn default() -> Self {
+        BlanketConfig {
+            drop_height_m: 1.5,
+            centre_xy_m: [0.0, 0.2],
+            drop_duration_s: 1.0,
+            // After the reference's 1 s the flaps over the mattress sides still swing (max speed ~0.8 m/s); every
+            // rollout of a pose starts from this state, so let it come to rest first (physics.md 3.3, damping).
+            settled_rms_speed_m_s: 0.01,
+            settle_max_s: 2.0,
+            noise_x_m: [-0.02, 0.02],
+            noise_y_m: [-0.25, 0.05],
+            noise_yaw_deg: [-45.0, 45.0],
+        }
+    }
+}
+
+/// The grasp-lift-move-hold-release-settle schedule (reference.md section 6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RolloutConfig {
+    /// Radius of the kinematic gripper sphere, metres (default: 0.025).
+    pub gripper_radius_m: f32,
+    /// Number of blanket vertices nearest to the grasp point that are grasped (default: 4).
+    pub grasp_vertices: u32,
+    /// A grasp is "clipped" when no vertex lies within this distance of the grasp point, metres (default: 0.028).
+    pub clip_radius_m: f32,
+    /// Lift height above the mattress top, metres (default: 0.40, i.e. absolute z 0.98).
+    pub lift_height_m: f32,
+    /// Gripper travel per control step while lifting and along the dominant axis while moving, metres
+    /// (default: 0.005, i.e. 0.5 m/s at 10 ms steps).
+    pub step_length_m: f32,
+    /// Control steps held after the move with the blanket still grasped (default: 20).
+    pub hold_steps: u32,
+    /// Control steps simulated after the release (default: 50).
+    pub settle_steps: u32,
+}
+
+impl Default for RolloutConfig {
+    fn default() -> Self {
+        RolloutConfig {
+            gripper_radius_m: 0.025,
+            grasp_vertices: 4,
+            clip_radius_m: 0.028,
+            lift_height_m: 0.40,
+            step_length_m: 0.005,
+            hold_steps: 20,
+            settle_steps: 50,
+        }
+    }
+}
+
+/// Everything that defines the simulated task, apart from the target and the seed.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskConfig {
+    /// The mattress.
+    pub bed: Bed,
+    /// Time stepping.
+    pub physics: PhysicsConfig,
+    /// Blanket resolution and size.
+    pub grid: GridSpec,
+    /// Blanket material and solver parameters.
+    pub cloth: ClothParams,
+    /// The drop.
+    pub blanket: BlanketConfig,
+    /// Human pose sampling.
+    pub pose: PoseConfig,
+    /// The manipulation schedule.
+    pub rollout: RolloutConfig,
+    /// Reward weights and conventions.
+    pub reward: RewardConfig,
+}
+
+/// Upper bound on blanket vertices: beyond it a rollout would take minutes and gigabytes.
+pub const MAX_BLANKET_VERTICES: usize = 250_000;
+/// Upper bound on substeps per control step.
+pub const MAX_SUBSTEPS: u32 = 1000;
+/// Upper bound on control steps in any one phase.
+pub const MAX_PHASE_STEPS: u32 = 100_000;
+
+impl TaskConfig {
+    /// Checks every value once, at the boundary; the simulation then trusts its inputs.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.bed.validate()?;
+        positive("physics.control_step_s", self.physics.control_step_s)?;
+        if self.physics.substeps == 0 || self.physics.substeps > MAX_SUBSTEPS {
+            return Err(ConfigError::new(
+                "physics.substeps",
+                format!("must be between 1 and {MAX_SUBSTEPS}, got {}", self.physics.substeps),
+            ));
+        }
+        if self.grid.n_x < 2 || self.grid.n_y < 2 {
+            return Err(ConfigError::new("grid", format!("needs at least 2 x 2 vertices, got {} x {}", self.grid.n_x, self.grid.n_y)));
+        }
+        if self.grid.n_x.saturating_mul(self.grid.n_y) > MAX_BLANKET_VERTICES {
+            return Err(ConfigError::new(
+                "grid",
+                format!("{} x {} vertices is more than the limit of {MAX_BLANKET_VERTICES}", self.grid.n_x, self.grid.n_y),
+            ));
+        }
+        positive("grid.width_m", self.grid.width_m)?;
+        positive("grid.length_m", self.grid.length_m)?;
+        self.cloth.validate().map_err(|e| ConfigError::new("cloth", e.to_string()))?;
+        let b = &self.blanket;
+        positive("blanket.drop_height_m", b.drop_height_m)?;
+        positive("blanket.drop_duration_s", b.drop_duration_s)?;
+        positive("blanket.settled_rms_speed_m_s", b.settled_rms_speed_m_s)?;
+        non_negative("blanket.settle_max_s", b.settle_max_s)?;
+        if !b.centre_xy_m.iter().all(|v| v.is_finite()) {
+            return Err(ConfigError::new("blanket.centre_xy_m", "must be finite"));
+        }
+        range("blanket.noise_x_m", b.noise_x_m)?;
+        range("blanket.noise_y_m", b.noise_y_m)?;
+        range("blanket.noise_yaw_deg", b.noise_yaw_deg)?;
+        if (b.drop_duration_s + b.settle_max_s) / self.physics.control_step_s > MAX_PHASE_STEPS as f32 {
+            return Err(ConfigError::new("blanket", "drop_duration_s + settle_max_s need more than 100000 control steps"));
+        }
+        self.pose.validate().map_err(|e| ConfigError::new("pose", e.to_string()))?;
+        let r = &self.rollout;
+        positive("rollout.gripper_radius_m", r.gripper_radius_m)?;
+        positive("rollout.clip_radius_m", r.clip_radius_m)?;
+        positive("rollout.lift_height_m", r.lift_height_m)?;
+        positive("rollout.step_length_m", r.step_length_m)?;
+        if r.grasp_vertices == 0 || r.grasp_vertices as usize > self.grid.n_x * self.grid.n_y {
+            return Err(ConfigError::new("rollout.grasp_vertices", format!("must be between 1 and the vertex count, got {}", r.grasp_vertices)));
+        }
+        if r.hold_steps > MAX_PHASE_STEPS || r.settle_steps > MAX_PHASE_STEPS {
+            return Err(ConfigError::new("rollout", "hold_steps and settle_steps must be at most 100000"));
+        }
+        if r.lift_height_m / r.step_length_m > MAX_PHASE_STEPS as f32 {
+            return Err(ConfigError::new("rollout.step_length_m", "is so small that the lift needs more than 100000 steps"));
+        }
+        self.reward.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_is_valid() {
+        TaskConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn zero_substeps_and_negative_step_are_rejected() {
+        let mut c = TaskConfig::default();
+        c.physics.substeps = 0;
+        assert_eq!(c.validate().unwrap_err().field, "physics.substeps");
+        let mut c = TaskConfig::default();
+        c.physics.control_step_s = -0.01;
+        assert_eq!(c.validate().unwrap_err().field, "physics.control_step_s");
+    }
+
+    #[test]
+    fn absurd_resolution_is_rejected() {
+        let mut c = TaskConfig::default();
+        c.grid.n_x = 100_000;
+        c.grid.n_y = 100_000;
+        assert_eq!(c.validate().unwrap_err().field, "grid");
+    }
+}

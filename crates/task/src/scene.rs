@@ -1,0 +1,225 @@
+//! A settled scene: the body settled on the mattress and the blanket dropped on it, built once per pose.
+//!
+//! Every rollout on the same pose starts from [`Scene::cloth`] (cloned), so the drop is simulated once per pose
+//! rather than once per rollout as in the reference (physics.md section 0, "Caching").
+//!
+//! Randomness: one seed per scene. The pose, the body shape and the blanket pose each draw from their own ChaCha8
+//! stream of that seed, so turning `--vary-blanket` on does not change the pose of the same seed.
+
+use cloth::{ClothMesh, ClothState, CollisionWorld, Solver, Vec3};
+use human::{Body, BodyPoints, BodyShape, PointClass, Pose, Target};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::{ConfigError, Counts, Observation, TaskConfig, coverage, reward};
+
+/// ChaCha stream of the human pose.
+pub const STREAM_POSE: u64 = 1;
+/// ChaCha stream of the body shape.
+pub const STREAM_BODY: u64 = 2;
+/// ChaCha stream of the blanket pose.
+pub const STREAM_BLANKET: u64 = 3;
+
+/// How the human pose is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PoseMode {
+    /// Nominal pose, no joint noise.
+    Nominal,
+    /// Nominal pose plus seeded joint noise (reference.md 2.5).
+    Random,
+}
+
+/// What varies between scenes: the target and the three kinds of randomisation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneSpec {
+    /// The body part to uncover.
+    pub target: Target,
+    /// Nominal or random pose.
+    pub pose: PoseMode,
+    /// Draw the blanket's drop pose (reference.md 5.4).
+    pub vary_blanket: bool,
+    /// Draw the body shape (height 1.60-1.85 m).
+    pub vary_body: bool,
+}
+
+impl SceneSpec {
+    /// A random-pose scene with the default blanket and body.
+    pub fn new(target: Target) -> SceneSpec {
+        SceneSpec { target, pose: PoseMode::Random, vary_blanket: false, vary_body: false }
+    }
+}
+
+/// Where the blanket was dropped from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlanketPose {
+    /// Centre before the drop, metres.
+    pub centre_m: [f32; 3],
+    /// Yaw about +z, radians.
+    pub yaw_rad: f32,
+}
+
+/// Why a scene could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The configuration is invalid.
+    #[error("invalid config: {0}")]
+    Config(#[from] ConfigError),
+    /// The blanket mesh could not be built.
+    #[error("blanket mesh: {0}")]
+    Mesh(String),
+    /// The drop diverged (the configuration is numerically unstable).
+    #[error("the blanket drop diverged at control step {step}: {reason}")]
+    DropDiverged {
+        /// Control step of the drop at which it happened.
+        step: u32,
+        /// What the solver saw.
+        reason: String,
+    },
+}
+
+/// A settled body with a dropped, settled blanket.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The seed the scene was built from.
+    pub seed: u64,
+    /// What was randomised.
+    pub spec: SceneSpec,
+    /// The configuration the scene was built with (rollouts use its physics, rollout and reward sections).
+    pub config: TaskConfig,
+    /// The settled body.
+    pub body: Body,
+    /// The body shape used.
+    pub shape: BodyShape,
+    /// The body points, computed once after settling.
+    pub points: BodyPoints,
+    /// Target / non-target / head class of every point for `spec.target`.
+    pub classes: Vec<PointClass>,
+    /// The blanket topology.
+    pub mesh: ClothMesh,
+    /// Static colliders: body capsules, mattress, floor.
+    pub world: CollisionWorld,
+    /// The blanket after the drop: the start state of every rollout.
+    pub cloth: ClothState,
+    /// Where the blanket was dropped from.
+    pub blanket_pose: BlanketPose,
+    /// Which points the settled blanket covers.
+    pub covered: Vec<bool>,
+    /// The scored point sets after pruning (with nothing uncovered yet).
+    pub counts: Counts,
+    /// The pose observation.
+    pub observation: Observation,
+    /// Control steps the drop and the settling after it took.
+    pub drop_steps: u32,
+}
+
+/// Root-mean-square vertex speed, m/s.
+pub fn rms_speed_m_s(cloth: &ClothState) -> f32 {
+    let sum: f64 = cloth.velocities.iter().map(|v| v.length_squared() as f64).sum();
+    (sum / cloth.velocities.len().max(1) as f64).sqrt() as f32
+}
+
+impl Scene {
+    /// Builds the scene for `seed`: pose, body, points, then the blanket drop.
+    pub fn build(config: &TaskConfig, spec: SceneSpec, seed: u64) -> Result<Scene, SceneError> {
+        config.validate()?;
+        let stream = |s: u64| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(s);
+            rng
+        };
+        let pose = match spec.pose {
+            PoseMode::Nominal => Pose::nominal(&config.pose),
+            PoseMode::Random => Pose::sample(&config.pose, &mut stream(STREAM_POSE)),
+        };
+        let shape = if spec.vary_body { BodyShape::sample(&mut stream(STREAM_BODY)) } else { BodyShape::default() };
+        let body = Body::settle(&shape, &pose, &config.pose);
+        let points = body.points();
+        let classes: Vec<PointClass> = points.parts.iter().map(|&p| spec.target.classify(p)).collect();
+
+        let blanket_pose = if spec.vary_blanket {
+            // reference.md 5.4: drawn in the order y, x, yaw.
+            let b = &config.blanket;
+            let mut rng = stream(STREAM_BLANKET);
+            let dy = draw(&mut rng, b.noise_y_m);
+            let dx = draw(&mut rng, b.noise_x_m);
+            let yaw_deg = draw(&mut rng, b.noise_yaw_deg);
+            BlanketPose {
+                centre_m: [b.centre_xy_m[0] + dx, b.centre_xy_m[1] + dy, b.drop_height_m],
+                yaw_rad: yaw_deg.to_radians(),
+            }
+        } else {
+            let b = &config.blanket;
+            BlanketPose { centre_m: [b.centre_xy_m[0], b.centre_xy_m[1], b.drop_height_m], yaw_rad: 0.0 }
+        };
+
+        let mesh = ClothMesh::grid(&config.grid, &config.cloth).map_err(|e| SceneError::Mesh(e.to_string()))?;
+        let capsules = body.capsules().iter().map(|(_, c)| *c).collect();
+        let world = CollisionWorld::new(capsules, vec![config.bed.mattress()], Some(config.bed.floor_z_m()));
+        let mut cloth = ClothState::placed(&mesh, Vec3::from(blanket_pose.centre_m), blanket_pose.yaw_rad);
+        let dt = config.physics.control_step_s;
+        let drop_steps = (config.blanket.drop_duration_s / dt).round() as u32;
+        let settle_steps = (config.blanket.settle_max_s / dt).round() as u32;
+        let mut solver = Solver::new(&mesh);
+        let mut steps = 0u32;
+        while steps < drop_steps + settle_steps {
+            if steps >= drop_steps && rms_speed_m_s(&cloth) < config.blanket.settled_rms_speed_m_s {
+                break;
+            }
+            solver
+                .step(&mesh, &mut cloth, &world, &config.cloth, None, dt, config.physics.substeps)
+                .map_err(|d| SceneError::DropDiverged { step: steps, reason: d.to_string() })?;
+            steps += 1;
+        }
+        let covered = coverage::covered_points(&points.positions, &cloth.positions, config.reward.cover_radius_m);
+        let counts = reward::count(&classes, &covered, &covered, config.reward.prune);
+        let observation = Observation::of(&body);
+        Ok(Scene {
+            seed,
+            spec,
+            config: config.clone(),
+            body,
+            shape,
+            points,
+            classes,
+            mesh,
+            world,
+            cloth,
+            blanket_pose,
+            covered,
+            counts,
+            observation,
+            drop_steps: steps,
+        })
+    }
+
+    /// Fraction of the non-head points covered after the drop.
+    pub fn nonhead_covered_fraction(&self) -> f32 {
+        let (mut n, mut c) = (0u32, 0u32);
+        for (class, &cov) in self.classes.iter().zip(&self.covered) {
+            if *class != PointClass::Head {
+                n += 1;
+                c += u32::from(cov);
+            }
+        }
+        c as f32 / n.max(1) as f32
+    }
+
+    /// Fraction of the head points left uncovered after the drop.
+    pub fn head_uncovered_fraction(&self) -> f32 {
+        let (mut n, mut u) = (0u32, 0u32);
+        for (class, &cov) in self.classes.iter().zip(&self.covered) {
+            if *class == PointClass::Head {
+                n += 1;
+                u += u32::from(!cov);
+            }
+        }
+        u as f32 / n.max(1) as f32
+    }
+}
+
+/// Uniform draw in `[lo, hi]` (a degenerate range gives `lo`).
+fn draw(rng: &mut ChaCha8Rng, r: [f32; 2]) -> f32 {
+    if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
+}
