@@ -1,8 +1,10 @@
 //! Criterion benchmark: one substep and one 10 ms step (6 substeps) of the default 40 x 53 sheet lying on a
-//! mattress box with a few capsules.
+//! mattress box with a few capsules, for the fast [`Solver`] and the original scalar [`ReferenceSolver`] (same
+//! run, so the ratio is measured on the same machine load).
 
 use std::hint::black_box;
 
+use cloth::reference::ReferenceSolver;
 use cloth::{
     BoxCollider, Capsule, ClothMesh, ClothParams, ClothState, CollisionWorld, GridSpec, Solver,
     Vec3,
@@ -78,6 +80,34 @@ fn bench_step(c: &mut Criterion) {
                 .expect("no divergence")
         })
     });
+    let mut reference = ReferenceSolver::new(&mesh);
+    let mut s = state.clone();
+    c.bench_function("reference: one substep (1.67 ms) of the 40x53 sheet", |b| {
+        b.iter(|| {
+            reference
+                .step(
+                    &mesh,
+                    &mut s,
+                    &world,
+                    &params,
+                    None,
+                    black_box(0.01 / 6.0),
+                    1,
+                )
+                .expect("no divergence")
+        })
+    });
+    let mut s = state.clone();
+    c.bench_function(
+        "reference: one 10 ms step (6 substeps) of the 40x53 sheet",
+        |b| {
+            b.iter(|| {
+                reference
+                    .step(&mesh, &mut s, &world, &params, None, black_box(0.01), 6)
+                    .expect("no divergence")
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench_step);

@@ -11,6 +11,8 @@ use glam::{Vec2, Vec3};
 use parry3d::shape::Capsule;
 use serde::{Deserialize, Serialize};
 
+use crate::soa::Coords;
+
 /// Axis-aligned box collider (the mattress). All six faces collide.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoxCollider {
@@ -289,6 +291,14 @@ impl CollisionWorld {
         for pl in &self.planes {
             contacts += resolve_plane(pl, p, x_prev, margin, mu) as u32;
         }
+        contacts + self.resolve_capsules(p, x_prev, margin, mu)
+    }
+
+    /// Projects one free vertex out of the candidate capsules of its broad-phase cell (all capsules if `margin`
+    /// exceeds [`BROAD_PHASE_SLACK_M`]). Returns the number of contacts.
+    #[inline]
+    fn resolve_capsules(&self, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> u32 {
+        let mut contacts = 0;
         if self.capsule_data.is_empty() {
             return contacts;
         }
@@ -314,6 +324,418 @@ impl CollisionWorld {
         }
         contacts
     }
+
+    /// Resolves every free vertex (`w[i] > 0`) of the structure-of-arrays positions `x` (m) against every static
+    /// collider and then the moving `sphere`, with friction against `x_prev`; returns the number of contacts.
+    ///
+    /// Per vertex this is exactly [`CollisionWorld::resolve_static`] followed by [`resolve_sphere`] (same
+    /// operations in the same order, so bit-identical results), organised as one branch-free SIMD pass per box,
+    /// plane and sphere over all vertices (each vertex only depends on itself, so the passes may run collider by
+    /// collider) and one broad-phase pass for the capsules.
+    pub(crate) fn resolve_all(
+        &self,
+        x: &mut Coords,
+        spare: &mut Coords,
+        x_prev: &Coords,
+        w: &[f32],
+        margin: f32,
+        mu: f32,
+        sphere: Option<SphereMotion>,
+    ) -> u32 {
+        let (qx, qy, qz) = (&x_prev.x[..], &x_prev.y[..], &x_prev.z[..]);
+        let mut contacts = 0;
+        // Each branch-free pass reads `x` and writes every vertex into `spare` (an unconditional store keeps the loop
+        // SIMD), then the buffers swap, so `x` always holds the latest positions. Blocks of vertices that cannot
+        // touch the collider (an exact, cheap SIMD test) are copied instead of projected.
+        for b in &self.boxes {
+            let lo = (b.min - Vec3::splat(margin)).to_array();
+            let hi = (b.max + Vec3::splat(margin)).to_array();
+            contacts += blockwise(
+                x,
+                spare,
+                |px, py, pz| any_inside_box(px, py, pz, lo, hi),
+                |px, py, pz, r, ox, oy, oz| {
+                    resolve_box_soa(
+                        b,
+                        px,
+                        py,
+                        pz,
+                        &qx[r.clone()],
+                        &qy[r.clone()],
+                        &qz[r.clone()],
+                        &w[r],
+                        ox,
+                        oy,
+                        oz,
+                        margin,
+                        mu,
+                    )
+                },
+            );
+        }
+        for pl in &self.planes {
+            contacts += blockwise(
+                x,
+                spare,
+                |px, py, pz| any_below_plane(px, py, pz, pl, margin),
+                |px, py, pz, r, ox, oy, oz| {
+                    resolve_plane_soa(
+                        pl,
+                        px,
+                        py,
+                        pz,
+                        &qx[r.clone()],
+                        &qy[r.clone()],
+                        &qz[r.clone()],
+                        &w[r],
+                        ox,
+                        oy,
+                        oz,
+                        margin,
+                        mu,
+                    )
+                },
+            );
+        }
+        if !self.capsule_data.is_empty() {
+            for i in 0..w.len() {
+                if w[i] > 0.0 {
+                    let mut p = x.get(i);
+                    contacts += self.resolve_capsules(&mut p, x_prev.get(i), margin, mu);
+                    x.set(i, p);
+                }
+            }
+        }
+        if let Some(s) = sphere {
+            let reach = s.radius_m + margin;
+            contacts += blockwise(
+                x,
+                spare,
+                |px, py, pz| any_in_sphere(px, py, pz, s.centre, reach),
+                |px, py, pz, r, ox, oy, oz| {
+                    resolve_sphere_soa(
+                        &s,
+                        px,
+                        py,
+                        pz,
+                        &qx[r.clone()],
+                        &qy[r.clone()],
+                        &qz[r.clone()],
+                        &w[r],
+                        ox,
+                        oy,
+                        oz,
+                        margin,
+                        mu,
+                    )
+                },
+            );
+        }
+        contacts
+    }
+}
+
+/// The gripper sphere's motion during one substep, for [`CollisionWorld::resolve_all`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SphereMotion {
+    /// Centre at the substep start, m.
+    pub(crate) centre_prev: Vec3,
+    /// Centre at the substep end, m.
+    pub(crate) centre: Vec3,
+    /// Radius, m.
+    pub(crate) radius_m: f32,
+}
+
+/// Vertices per block of the collision passes' early-out test.
+const BLOCK: usize = 32;
+
+/// Runs one collision pass block by block from `x` into `spare` and swaps them: a block for which `maybe` is false
+/// (no vertex can touch the collider) is copied, any other block goes through `resolve` (the block's positions,
+/// its index range, the output slices). Returns the contacts.
+#[inline]
+fn blockwise(
+    x: &mut Coords,
+    spare: &mut Coords,
+    maybe: impl Fn(&[f32], &[f32], &[f32]) -> bool,
+    resolve: impl Fn(
+        &[f32],
+        &[f32],
+        &[f32],
+        std::ops::Range<usize>,
+        &mut [f32],
+        &mut [f32],
+        &mut [f32],
+    ) -> u32,
+) -> u32 {
+    let n = x.x.len();
+    let mut contacts = 0;
+    for start in (0..n).step_by(BLOCK) {
+        let r = start..(start + BLOCK).min(n);
+        let (px, py, pz) = (&x.x[r.clone()], &x.y[r.clone()], &x.z[r.clone()]);
+        let (ox, oy, oz) = (
+            &mut spare.x[r.clone()],
+            &mut spare.y[r.clone()],
+            &mut spare.z[r.clone()],
+        );
+        if maybe(px, py, pz) {
+            contacts += resolve(px, py, pz, r, ox, oy, oz);
+        } else {
+            ox.copy_from_slice(px);
+            oy.copy_from_slice(py);
+            oz.copy_from_slice(pz);
+        }
+    }
+    std::mem::swap(x, spare);
+    contacts
+}
+
+/// Whether any vertex lies strictly inside the box `lo..hi` (the margin-inflated box).
+#[inline(never)]
+fn any_inside_box(px: &[f32], py: &[f32], pz: &[f32], lo: [f32; 3], hi: [f32; 3]) -> bool {
+    let mut any = false;
+    for ((&x, &y), &z) in px.iter().zip(py).zip(pz) {
+        any |= (x > lo[0]) & (y > lo[1]) & (z > lo[2]) & (x < hi[0]) & (y < hi[1]) & (z < hi[2]);
+    }
+    any
+}
+
+/// Whether any vertex is closer than `margin` to the half-space `pl` (same expression as [`resolve_plane`]).
+#[inline(never)]
+fn any_below_plane(px: &[f32], py: &[f32], pz: &[f32], pl: &Plane, margin: f32) -> bool {
+    let nrm = pl.normal;
+    let mut any = false;
+    for ((&x, &y), &z) in px.iter().zip(py).zip(pz) {
+        any |= nrm.x * x + nrm.y * y + nrm.z * z - pl.offset_m - margin < 0.0;
+    }
+    any
+}
+
+/// Whether any vertex is closer than `reach` to `centre` (same expression as [`resolve_sphere`]).
+#[inline(never)]
+fn any_in_sphere(px: &[f32], py: &[f32], pz: &[f32], centre: Vec3, reach: f32) -> bool {
+    let mut any = false;
+    for ((&x, &y), &z) in px.iter().zip(py).zip(pz) {
+        let (dx, dy, dz) = (x - centre.x, y - centre.y, z - centre.z);
+        any |= dx * dx + dy * dy + dz * dz < reach * reach;
+    }
+    any
+}
+
+/// Friction of [`apply_friction`] for one lane, after the push-out to `q`: `dx` is the displacement relative to the
+/// surface, `n` the unit normal. Returns the corrected position.
+#[inline(always)]
+fn friction_lane(q: [f32; 3], dx: [f32; 3], n: [f32; 3], depth: f32, mu: f32) -> [f32; 3] {
+    // dx_t = dx - (dx . n) n, with glam's summation order for the dot product.
+    let dot = dx[0] * n[0] + dx[1] * n[1] + dx[2] * n[2];
+    let t = [dx[0] - n[0] * dot, dx[1] - n[1] * dot, dx[2] - n[2] * dot];
+    let limit = mu * depth;
+    let lt2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+    // Static friction removes dx_t, kinetic friction shortens it by mu * depth (both lanes computed, one selected).
+    let scale = limit / lt2.sqrt();
+    let stick = lt2 <= limit * limit;
+    let k = |a: usize| {
+        if stick {
+            q[a] - t[a]
+        } else {
+            q[a] - t[a] * scale
+        }
+    };
+    [k(0), k(1), k(2)]
+}
+
+/// [`resolve_box`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
+#[inline(never)]
+pub(crate) fn resolve_box_soa(
+    b: &BoxCollider,
+    px: &[f32],
+    py: &[f32],
+    pz: &[f32],
+    qx: &[f32],
+    qy: &[f32],
+    qz: &[f32],
+    w: &[f32],
+    ox: &mut [f32],
+    oy: &mut [f32],
+    oz: &mut [f32],
+    margin: f32,
+    mu: f32,
+) -> u32 {
+    let lo = (b.min - Vec3::splat(margin)).to_array();
+    let hi = (b.max + Vec3::splat(margin)).to_array();
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+    let (ox, oy, oz) = (&mut ox[..n], &mut oy[..n], &mut oz[..n]);
+    let mut contacts = 0u32;
+    for i in 0..n {
+        let pc = [px[i], py[i], pz[i]];
+        let pp = [qx[i], qy[i], qz[i]];
+        let inside = (w[i] > 0.0)
+            & (pc[0] > lo[0])
+            & (pc[1] > lo[1])
+            & (pc[2] > lo[2])
+            & (pc[0] < hi[0])
+            & (pc[1] < hi[1])
+            & (pc[2] < hi[2]);
+        // Entry face: the largest entry parameter t of the slab test over the axes x_prev lies outside of.
+        let mut has = false;
+        let mut best_t = 0.0f32;
+        let mut entry_axis = 0u32;
+        let mut entry_side = 0.0f32;
+        // Nearest face of the current position, for a vertex that started inside (first axis wins ties).
+        let mut near_d = f32::INFINITY;
+        let mut near_axis = 0u32;
+        let mut near_side = -1.0f32;
+        for k in 0..3 {
+            let below = pp[k] <= lo[k];
+            let above = pp[k] >= hi[k];
+            let t = if below {
+                (lo[k] - pp[k]) / (pc[k] - pp[k])
+            } else {
+                (pp[k] - hi[k]) / (pp[k] - pc[k])
+            };
+            let take = (below | above) & (!has | (t > best_t));
+            best_t = if take { t } else { best_t };
+            entry_axis = if take { k as u32 } else { entry_axis };
+            entry_side = if take {
+                if below { -1.0 } else { 1.0 }
+            } else {
+                entry_side
+            };
+            has |= below | above;
+            let d_lo = pc[k] - lo[k];
+            let take_lo = d_lo < near_d;
+            near_d = if take_lo { d_lo } else { near_d };
+            near_axis = if take_lo { k as u32 } else { near_axis };
+            near_side = if take_lo { -1.0 } else { near_side };
+            let d_hi = hi[k] - pc[k];
+            let take_hi = d_hi < near_d;
+            near_d = if take_hi { d_hi } else { near_d };
+            near_axis = if take_hi { k as u32 } else { near_axis };
+            near_side = if take_hi { 1.0 } else { near_side };
+        }
+        let axis = if has { entry_axis } else { near_axis };
+        let side = if has { entry_side } else { near_side };
+        let mut q = pc;
+        let mut normal = [0.0f32; 3];
+        let mut depth = 0.0f32;
+        for k in 0..3 {
+            let on = axis == k as u32;
+            let target = if side > 0.0 { hi[k] } else { lo[k] };
+            depth = if on { (target - pc[k]).abs() } else { depth };
+            q[k] = if on { target } else { pc[k] };
+            normal[k] = if on { side } else { 0.0 };
+        }
+        let dx = [q[0] - pp[0], q[1] - pp[1], q[2] - pp[2]];
+        let r = friction_lane(q, dx, normal, depth, mu);
+        ox[i] = if inside { r[0] } else { pc[0] };
+        oy[i] = if inside { r[1] } else { pc[1] };
+        oz[i] = if inside { r[2] } else { pc[2] };
+        contacts += inside as u32;
+    }
+    contacts
+}
+
+/// [`resolve_plane`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
+#[inline(never)]
+pub(crate) fn resolve_plane_soa(
+    pl: &Plane,
+    px: &[f32],
+    py: &[f32],
+    pz: &[f32],
+    qx: &[f32],
+    qy: &[f32],
+    qz: &[f32],
+    w: &[f32],
+    ox: &mut [f32],
+    oy: &mut [f32],
+    oz: &mut [f32],
+    margin: f32,
+    mu: f32,
+) -> u32 {
+    let nrm = pl.normal.to_array();
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+    let (ox, oy, oz) = (&mut ox[..n], &mut oy[..n], &mut oz[..n]);
+    let mut contacts = 0u32;
+    for i in 0..n {
+        let pc = [px[i], py[i], pz[i]];
+        let pp = [qx[i], qy[i], qz[i]];
+        let gap = nrm[0] * pc[0] + nrm[1] * pc[1] + nrm[2] * pc[2] - pl.offset_m - margin;
+        let hit = (w[i] > 0.0) & (gap < 0.0);
+        let q = [
+            pc[0] - nrm[0] * gap,
+            pc[1] - nrm[1] * gap,
+            pc[2] - nrm[2] * gap,
+        ];
+        let dx = [q[0] - pp[0], q[1] - pp[1], q[2] - pp[2]];
+        let r = friction_lane(q, dx, nrm, -gap, mu);
+        ox[i] = if hit { r[0] } else { pc[0] };
+        oy[i] = if hit { r[1] } else { pc[1] };
+        oz[i] = if hit { r[2] } else { pc[2] };
+        contacts += hit as u32;
+    }
+    contacts
+}
+
+/// [`resolve_sphere`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
+#[inline(never)]
+fn resolve_sphere_soa(
+    s: &SphereMotion,
+    px: &[f32],
+    py: &[f32],
+    pz: &[f32],
+    qx: &[f32],
+    qy: &[f32],
+    qz: &[f32],
+    w: &[f32],
+    ox: &mut [f32],
+    oy: &mut [f32],
+    oz: &mut [f32],
+    margin: f32,
+    mu: f32,
+) -> u32 {
+    let reach = s.radius_m + margin;
+    let c = s.centre.to_array();
+    let motion = (s.centre - s.centre_prev).to_array();
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+    let (ox, oy, oz) = (&mut ox[..n], &mut oy[..n], &mut oz[..n]);
+    let mut contacts = 0u32;
+    for i in 0..n {
+        let pc = [px[i], py[i], pz[i]];
+        let pp = [qx[i], qy[i], qz[i]];
+        let d = [pc[0] - c[0], pc[1] - c[1], pc[2] - c[2]];
+        let dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let hit = (w[i] > 0.0) & (dist2 < reach * reach);
+        let dist = dist2.sqrt();
+        let away = dist > 1e-9;
+        let nrm = [
+            if away { d[0] / dist } else { 0.0 },
+            if away { d[1] / dist } else { 0.0 },
+            if away { d[2] / dist } else { 1.0 },
+        ];
+        let depth = reach - dist;
+        let q = [
+            pc[0] + nrm[0] * depth,
+            pc[1] + nrm[1] * depth,
+            pc[2] + nrm[2] * depth,
+        ];
+        // Relative to the sphere's own motion: dx = (p - x_prev) - (centre - centre_prev).
+        let dx = [
+            q[0] - pp[0] - motion[0],
+            q[1] - pp[1] - motion[1],
+            q[2] - pp[2] - motion[2],
+        ];
+        let r = friction_lane(q, dx, nrm, depth, mu);
+        ox[i] = if hit { r[0] } else { pc[0] };
+        oy[i] = if hit { r[1] } else { pc[1] };
+        oz[i] = if hit { r[2] } else { pc[2] };
+        contacts += hit as u32;
+    }
+    contacts
 }
 
 /// Position-level Coulomb friction (module doc): `surface_motion` is the collider's displacement over the substep.
@@ -676,5 +1098,100 @@ mod tests {
             0.0
         );
         assert_eq!(world.penetration_depth_m(Vec3::new(0.0, 0.0, 0.76)), 0.0);
+    }
+
+    #[test]
+    fn simd_collision_passes_are_bit_identical_to_the_per_vertex_projections() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let capsules: Vec<Capsule> = (0..12)
+            .map(|_| {
+                let a = Vec3::new(
+                    rng.random_range(-0.4..0.4),
+                    rng.random_range(-0.9..0.9),
+                    0.66,
+                );
+                let b = a + Vec3::new(
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.3..0.3),
+                    0.02,
+                );
+                Capsule::new(a, b, rng.random_range(0.03..0.1))
+            })
+            .collect();
+        let incline = Plane::new(Vec3::new(0.3, 0.0, 1.0), Vec3::new(0.0, 0.0, 0.2));
+        let world =
+            CollisionWorld::new(capsules, vec![mattress()], Some(0.0)).with_planes(vec![incline]);
+        let sphere = SphereMotion {
+            centre_prev: Vec3::new(0.1, 0.2, 0.62),
+            centre: Vec3::new(0.11, 0.19, 0.64),
+            radius_m: 0.05,
+        };
+        // 1001 vertices (not a multiple of the block size): near the mattress top, its sides, the capsules, the
+        // floor, the incline and the sphere; some start inside; every 7th is kinematic.
+        let n = 1001;
+        let (mut x, mut prev) = (Coords::default(), Coords::default());
+        x.resize(n);
+        prev.resize(n);
+        let mut w = vec![20.0f32; n];
+        for i in 0..n {
+            let p = match i % 4 {
+                0 => Vec3::new(
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-1.1..1.1),
+                    rng.random_range(0.55..0.62),
+                ),
+                1 => Vec3::new(
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(0.6..0.8),
+                ),
+                2 => Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.2..1.2),
+                    rng.random_range(-0.01..0.5),
+                ),
+                _ => sphere.centre + random_vec(&mut rng, 0.07),
+            };
+            let q = p + random_vec(&mut rng, 0.02);
+            x.set(i, q);
+            prev.set(i, p);
+            if i % 7 == 0 {
+                w[i] = 0.0;
+            }
+        }
+        let (margin, mu) = (0.006, 0.5);
+        let mut expected = x.clone();
+        let mut expected_contacts = 0;
+        for i in 0..n {
+            if w[i] > 0.0 {
+                let mut p = expected.get(i);
+                expected_contacts += world.resolve_static(&mut p, prev.get(i), margin, mu);
+                expected_contacts += resolve_sphere(
+                    sphere.centre_prev,
+                    sphere.centre,
+                    sphere.radius_m,
+                    &mut p,
+                    prev.get(i),
+                    margin,
+                    mu,
+                ) as u32;
+                expected.set(i, p);
+            }
+        }
+        let mut spare = Coords::default();
+        spare.resize(n);
+        let contacts = world.resolve_all(&mut x, &mut spare, &prev, &w, margin, mu, Some(sphere));
+        assert_eq!(contacts, expected_contacts);
+        assert!(
+            contacts > 300,
+            "only {contacts} contacts: the test does not exercise the passes"
+        );
+        for i in 0..n {
+            assert_eq!(
+                x.get(i).to_array().map(f32::to_bits),
+                expected.get(i).to_array().map(f32::to_bits),
+                "vertex {i}"
+            );
+        }
     }
 }

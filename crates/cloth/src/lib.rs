@@ -8,7 +8,9 @@
 //! - [`ClothState`]: positions and velocities, cloned to snapshot or reset;
 //! - [`CollisionWorld`]: the static colliders with a broad phase built once;
 //! - [`Gripper`]: the kinematic sphere and its grasped vertices;
-//! - [`step`] / [`Solver::step`]: advance a state by one control step in N substeps.
+//! - [`step`] / [`Solver::step`]: advance a state by one control step in N substeps (coloured, SIMD-friendly
+//!   structure-of-arrays solver);
+//! - [`reference::ReferenceSolver`]: the original scalar solver, kept to validate and benchmark the fast one.
 //!
 //! Same inputs give bit-identical outputs: every loop runs in a fixed order, single-threaded, without fused
 //! multiply-adds or transcendental functions.
@@ -33,6 +35,8 @@ pub mod collide;
 mod gripper;
 mod mesh;
 mod params;
+pub mod reference;
+mod soa;
 mod solver;
 mod state;
 

@@ -4,19 +4,40 @@
 //! One substep of length h, for every vertex with inverse mass w > 0:
 //! 1. v <- (v + g h) max(0, 1 - c h); x_prev <- x; x <- x + v h  (symplectic Euler prediction with linear damping);
 //! 2. grasped vertices are placed at the gripper's position for this substep plus their offsets (w = 0);
-//! 3. each constraint C = |x_i - x_j| - l0, in the fixed mesh order, with lambda starting at 0 (one iteration, so no
+//! 3. each constraint C = |x_i - x_j| - l0, colour by colour, with lambda starting at 0 (one iteration, so no
 //!    lambda storage): dlambda = -C / (w_i + w_j + alpha / h^2) (XPBD eq. 18 with lambda = 0),
 //!    x_i += w_i dlambda n, x_j -= w_j dlambda n, n = (x_i - x_j) / |x_i - x_j|;
 //! 4. collisions (boxes, planes, capsules, gripper sphere) with position-level friction, see [`crate::collide`];
 //! 5. v <- (x - x_prev) / h; non-finite values or a speed above `max_speed_m_s` end the step with [`Divergence`].
+//!
+//! # How it is made fast
+//! The solver works on its own structure-of-arrays copy of the state (one `f32` array per coordinate), loaded at the
+//! start of [`Solver::step`] and stored back at its end, and exploits the regular grid: every constraint family is
+//! a fixed stencil between vertex `(i, j)` and a neighbour, with one rest length per family, so no index lists are
+//! read. Each family is split into colours whose constraints share no vertex (physics.md 3.1, 4), so the
+//! constraints of one colour are independent and one Gauss-Seidel pass over a colour equals a Jacobi pass over it;
+//! the compiler then turns each colour into SIMD loops (SSE2, the x86-64 baseline; no per-machine flags):
+//! - stretch x `(i, j)-(i+1, j)`: even i, odd i (adjacent pairs of one row, de-interleaved by the compiler);
+//! - stretch y `(i, j)-(i, j+1)`: even j, odd j (two contiguous rows);
+//! - shear `(i, j)-(i+1, j+1)` for even j, odd j, then `(i+1, j)-(i, j+1)` for even j, odd j;
+//! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3};
+//! - bend y `(i, j)-(i, j+2)`: `j mod 4` in {0, 1}, then in {2, 3}.
+//!
+//! Every constraint is projected exactly once per substep with its family's compliance, as in the sequential order
+//! of the mesh's constraint list; only the order differs (the original order is kept by
+//! [`crate::reference::ReferenceSolver`], which the tests compare against). Collisions first test every vertex
+//! against every collider's bounds in branch-free passes and only run the exact projection for candidates.
+//! Every lane computes the same IEEE operations in the same order on any x86-64 machine (no FMA, no approximate
+//! reciprocal square roots, reductions only by exact max), so results are bit-identical across machines and runs.
 
 use glam::Vec3;
 use thiserror::Error;
 
-use crate::collide::{CollisionWorld, resolve_sphere};
+use crate::collide::{CollisionWorld, SphereMotion};
 use crate::gripper::Gripper;
-use crate::mesh::{ClothMesh, ConstraintFamily};
+use crate::mesh::ClothMesh;
 use crate::params::ClothParams;
+use crate::soa::Coords;
 use crate::state::ClothState;
 
 /// What one call to [`step`] did.
@@ -62,20 +83,358 @@ pub struct Divergence {
     pub reason: DivergenceReason,
 }
 
-/// Scratch buffers of the solver, reused across calls so that stepping does not allocate.
+/// The five grid stencils; each is one [`crate::ConstraintFamily`] restricted to one direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stencil {
+    /// `(i, j)-(i+1, j)`, stretch family.
+    StretchX,
+    /// `(i, j)-(i, j+1)`, stretch family.
+    StretchY,
+    /// Both cell diagonals, shear family.
+    Shear,
+    /// `(i, j)-(i+2, j)`, bend family.
+    BendX,
+    /// `(i, j)-(i, j+2)`, bend family.
+    BendY,
+}
+
+impl Stencil {
+    /// Index into the per-substep coefficient table.
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// How one sweep addresses its independent constraints in the row-major vertex arrays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SweepKind {
+    /// Vertices `start + k` and `start + off + k` for `k < len` (`off >= len`, so the two ranges are disjoint).
+    Offset { start: u32, off: u32, len: u32 },
+    /// Adjacent pairs `(start + 2k, start + 2k + 1)` within `start..end`.
+    Pairs { start: u32, end: u32 },
+    /// Skip-one pairs `(c, c + 2)`, `(c + 1, c + 3)` for `c = start + 4k` within `start..end`.
+    SkipOnePairs { start: u32, end: u32 },
+}
+
+/// One run of constraints of one stencil that share no vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Sweep {
+    stencil: Stencil,
+    kind: SweepKind,
+}
+
+/// Rest length and alpha / h^2 of one stencil for the current substep.
+#[derive(Clone, Copy, Debug, Default)]
+struct Coeffs {
+    /// Rest length l0 in m.
+    rest_m: f32,
+    /// alpha / h^2 in 1/kg.
+    alpha_tilde: f32,
+}
+
+/// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc). Within a colour no two
+/// constraints share a vertex; colours follow each other, so the plan is one Gauss-Seidel pass.
+fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
+    let mut plan = Vec::new();
+    let row = |j: usize| (j * nx) as u32;
+    let mut push = |stencil, kind| plan.push(Sweep { stencil, kind });
+    if nx >= 2 {
+        // Stretch x, even i then odd i, one row at a time so that pairs never straddle two rows.
+        for first in 0..2 {
+            for j in 0..ny {
+                let kind = SweepKind::Pairs {
+                    start: row(j) + first,
+                    end: row(j + 1),
+                };
+                push(Stencil::StretchX, kind);
+            }
+        }
+    }
+    if ny >= 2 {
+        // Stretch y, rows j and j + 1 for even j, then odd j.
+        for first in 0..2 {
+            for j in (first..ny - 1).step_by(2) {
+                let kind = SweepKind::Offset {
+                    start: row(j),
+                    off: nx as u32,
+                    len: nx as u32,
+                };
+                push(Stencil::StretchY, kind);
+            }
+        }
+    }
+    if nx >= 2 && ny >= 2 {
+        // Shear (i, j)-(i+1, j+1) for even j, odd j; then (i+1, j)-(i, j+1) for even j, odd j.
+        for (base, off) in [(0, nx + 1), (1, nx - 1)] {
+            for first in 0..2 {
+                for j in (first..ny - 1).step_by(2) {
+                    let kind = SweepKind::Offset {
+                        start: row(j) + base,
+                        off: off as u32,
+                        len: (nx - 1) as u32,
+                    };
+                    push(Stencil::Shear, kind);
+                }
+            }
+        }
+    }
+    if nx >= 3 {
+        // Bend x: i mod 4 in {0, 1}, then in {2, 3}.
+        for first in [0, 2] {
+            for j in 0..ny {
+                let kind = SweepKind::SkipOnePairs {
+                    start: row(j) + first,
+                    end: row(j + 1),
+                };
+                push(Stencil::BendX, kind);
+            }
+        }
+    }
+    if ny >= 3 {
+        // Bend y: j mod 4 in {0, 1}, then in {2, 3}.
+        for first in [0, 2] {
+            for j in (0..ny - 2).filter(|j| j % 4 / 2 == first / 2) {
+                let kind = SweepKind::Offset {
+                    start: row(j),
+                    off: 2 * nx as u32,
+                    len: nx as u32,
+                };
+                push(Stencil::BendY, kind);
+            }
+        }
+    }
+    plan
+}
+
+/// Projects one distance constraint C = |x_i - x_j| - l0 from lambda = 0 (Macklin et al. 2016 eq. 18):
+/// dlambda = -C / (w_i + w_j + alpha / h^2), x_i += w_i dlambda n, x_j -= w_j dlambda n.
+#[inline(always)]
+fn project(
+    xi: &mut f32,
+    yi: &mut f32,
+    zi: &mut f32,
+    wi: f32,
+    xj: &mut f32,
+    yj: &mut f32,
+    zj: &mut f32,
+    wj: f32,
+    c: Coeffs,
+) {
+    let (dx, dy, dz) = (*xi - *xj, *yi - *yj, *zi - *zj);
+    // |d|, summed in the order of glam's Vec3::length.
+    let len = (dx * dx + dy * dy + dz * dz).sqrt();
+    let denom_w = wi + wj;
+    // s = dlambda / |d|, so that the correction along n = d / |d| is d * s.
+    let s = -(len - c.rest_m) / ((denom_w + c.alpha_tilde) * len);
+    // Both ends kinematic, or coincident ends (no direction): no correction. A select, so the loop stays SIMD.
+    // (NaN lengths pass, as in the reference, so a blow-up still propagates to the divergence check.)
+    let s = if denom_w != 0.0 && (len > 1e-9 || len.is_nan()) {
+        s
+    } else {
+        0.0
+    };
+    let (si, sj) = (s * wi, s * wj);
+    *xi += dx * si;
+    *yi += dy * si;
+    *zi += dz * si;
+    *xj -= dx * sj;
+    *yj -= dy * sj;
+    *zj -= dz * sj;
+}
+
+/// The two disjoint runs `v[start..start + len]` and `v[start + off..start + off + len]` (`off >= len`).
+#[inline]
+fn split_runs(v: &mut [f32], start: usize, off: usize, len: usize) -> (&mut [f32], &mut [f32]) {
+    let (lo, hi) = v.split_at_mut(start + off);
+    (&mut lo[start..start + len], &mut hi[..len])
+}
+
+/// One sweep over independent constraints (see [`SweepKind`]).
+fn run_sweep(p: &mut Coords, w: &[f32], kind: SweepKind, c: Coeffs) {
+    match kind {
+        SweepKind::Offset { start, off, len } => {
+            let (start, off, len) = (start as usize, off as usize, len as usize);
+            let (xa, xb) = split_runs(&mut p.x, start, off, len);
+            let (ya, yb) = split_runs(&mut p.y, start, off, len);
+            let (za, zb) = split_runs(&mut p.z, start, off, len);
+            let wa = &w[start..start + len];
+            let wb = &w[start + off..start + off + len];
+            sweep_runs(xa, ya, za, wa, xb, yb, zb, wb, c);
+        }
+        SweepKind::Pairs { start, end } => {
+            let r = start as usize..end as usize;
+            sweep_pairs(
+                &mut p.x[r.clone()],
+                &mut p.y[r.clone()],
+                &mut p.z[r.clone()],
+                &w[r],
+                c,
+            );
+        }
+        SweepKind::SkipOnePairs { start, end } => {
+            let r = start as usize..end as usize;
+            sweep_skip_one_pairs(
+                &mut p.x[r.clone()],
+                &mut p.y[r.clone()],
+                &mut p.z[r.clone()],
+                &w[r],
+                c,
+            );
+        }
+    }
+}
+
+/// Constraints between `a[k]` and `b[k]` for every k (the slices are disjoint, so the loop is SIMD). Not inlined:
+/// the slice parameters carry the no-alias guarantee the vectoriser needs.
+#[inline(never)]
+fn sweep_runs(
+    xa: &mut [f32],
+    ya: &mut [f32],
+    za: &mut [f32],
+    wa: &[f32],
+    xb: &mut [f32],
+    yb: &mut [f32],
+    zb: &mut [f32],
+    wb: &[f32],
+    c: Coeffs,
+) {
+    let len = xa.len();
+    let (ya, za, wa) = (&mut ya[..len], &mut za[..len], &wa[..len]);
+    let (xb, yb, zb, wb) = (&mut xb[..len], &mut yb[..len], &mut zb[..len], &wb[..len]);
+    for k in 0..len {
+        project(
+            &mut xa[k], &mut ya[k], &mut za[k], wa[k], &mut xb[k], &mut yb[k], &mut zb[k], wb[k], c,
+        );
+    }
+}
+
+/// Constraints `(2k, 2k + 1)` of the run (the compiler de-interleaves the pairs into SIMD lanes).
+#[inline(never)]
+fn sweep_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
+    let (xs, _) = x.as_chunks_mut::<2>();
+    let (ys, _) = y.as_chunks_mut::<2>();
+    let (zs, _) = z.as_chunks_mut::<2>();
+    let (ws, _) = w.as_chunks::<2>();
+    for ((([xi, xj], [yi, yj]), [zi, zj]), [wi, wj]) in
+        xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()).zip(ws)
+    {
+        project(xi, yi, zi, *wi, xj, yj, zj, *wj, c);
+    }
+}
+
+/// Constraints `(4k, 4k + 2)` and `(4k + 1, 4k + 3)` of the run.
+#[inline(never)]
+fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
+    let (xs, xt) = x.as_chunks_mut::<4>();
+    let (ys, yt) = y.as_chunks_mut::<4>();
+    let (zs, zt) = z.as_chunks_mut::<4>();
+    let (ws, wt) = w.as_chunks::<4>();
+    for ((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]) in
+        xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()).zip(ws)
+    {
+        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
+        project(xb, yb, zb, *wb, xd, yd, zd, *wd, c);
+    }
+    // A tail of three vertices (c, c + 1, c + 2) still holds the constraint (c, c + 2).
+    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc]) = (xt, yt, zt, wt) {
+        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
+    }
+}
+
+/// Prediction of one coordinate (physics.md 3.8): x_prev = x, v = (v + g h) damp, x += v h, for every vertex.
+/// Kinematic vertices (w = 0) are exactly the grasped ones: their position is overwritten by the gripper right after
+/// this and their velocity is recomputed from positions at the end of the substep, so predicting them too changes
+/// nothing and keeps the loop free of branches (SIMD).
+#[inline(never)]
+fn predict_axis(x: &mut [f32], x_prev: &mut [f32], v: &mut [f32], g_h: f32, damp: f32, h: f32) {
+    let n = x.len();
+    let (x_prev, v) = (&mut x_prev[..n], &mut v[..n]);
+    for i in 0..n {
+        x_prev[i] = x[i];
+        let vi = (v[i] + g_h) * damp;
+        v[i] = vi;
+        x[i] += vi * h;
+    }
+}
+
+/// Velocity of one coordinate from positions: v = (x - x_prev) / h, computed as (x - x_prev) * (1 / h).
+#[inline(never)]
+fn velocity_axis(v: &mut [f32], x: &[f32], x_prev: &[f32], inv_h: f32) {
+    let n = v.len();
+    let (x, x_prev) = (&x[..n], &x_prev[..n]);
+    for i in 0..n {
+        v[i] = (x[i] - x_prev[i]) * inv_h;
+    }
+}
+
+/// Largest |v|^2 over all vertices, and whether any |v|^2 is not finite (a non-finite position or velocity always
+/// gives one). Eight independent lanes; max is exact, so the split does not change the result.
+#[inline(never)]
+fn max_speed2(vx: &[f32], vy: &[f32], vz: &[f32]) -> (f32, bool) {
+    const LANES: usize = 8;
+    let mut lane_max = [0.0f32; LANES];
+    let mut lane_bad = [0.0f32; LANES];
+    let (cx, tx) = vx.as_chunks::<LANES>();
+    let (cy, ty) = vy.as_chunks::<LANES>();
+    let (cz, tz) = vz.as_chunks::<LANES>();
+    for ((a, b), c) in cx.iter().zip(cy).zip(cz) {
+        for l in 0..LANES {
+            // |v|^2, summed in the order of glam's Vec3::length_squared.
+            let s2 = a[l] * a[l] + b[l] * b[l] + c[l] * c[l];
+            lane_max[l] = if s2 > lane_max[l] { s2 } else { lane_max[l] };
+            lane_bad[l] = if s2 < f32::INFINITY { lane_bad[l] } else { 1.0 };
+        }
+    }
+    for ((a, b), c) in tx.iter().zip(ty).zip(tz) {
+        let s2 = a * a + b * b + c * c;
+        lane_max[0] = if s2 > lane_max[0] { s2 } else { lane_max[0] };
+        lane_bad[0] = if s2 < f32::INFINITY { lane_bad[0] } else { 1.0 };
+    }
+    let max2 = lane_max.into_iter().fold(0.0f32, f32::max);
+    (max2, lane_bad.into_iter().any(|b| b != 0.0))
+}
+
+/// Scratch state of the solver, reused across calls so that stepping does not allocate once sized.
 #[derive(Clone, Debug, Default)]
 pub struct Solver {
+    /// Grid size the plan was built for.
+    grid: (usize, usize),
+    /// Colour plan of that grid.
+    plan: Vec<Sweep>,
+    /// Inverse vertex masses in 1/kg (0 for grasped vertices).
     inv_mass: Vec<f32>,
-    x_prev: Vec<Vec3>,
+    /// Positions in m.
+    x: Coords,
+    /// Positions at the start of the substep in m.
+    x_prev: Coords,
+    /// Velocities in m/s.
+    v: Coords,
+    /// Second position buffer in m: the collision passes write into it and swap it with `x`.
+    x_spare: Coords,
 }
 
 impl Solver {
     /// A solver with buffers sized for `mesh` (they are resized on demand if used with another mesh).
     pub fn new(mesh: &ClothMesh) -> Solver {
-        Solver {
-            inv_mass: vec![0.0; mesh.n_vertices()],
-            x_prev: vec![Vec3::ZERO; mesh.n_vertices()],
+        let mut solver = Solver::default();
+        solver.prepare(mesh);
+        solver
+    }
+
+    /// Sizes the buffers and builds the colour plan for `mesh` if needed.
+    fn prepare(&mut self, mesh: &ClothMesh) {
+        let spec = mesh.spec();
+        let grid = (spec.n_x, spec.n_y);
+        if self.grid != grid || self.plan.is_empty() {
+            self.plan = colour_plan(grid.0, grid.1);
+            self.grid = grid;
         }
+        let n = mesh.n_vertices();
+        self.inv_mass.resize(n, 0.0);
+        self.x.resize(n);
+        self.x_prev.resize(n);
+        self.v.resize(n);
+        self.x_spare.resize(n);
     }
 
     /// Same as [`step`], reusing this solver's buffers (no allocation once sized).
@@ -110,9 +469,8 @@ impl Solver {
             "invalid cloth params: {params:?}"
         );
 
-        self.inv_mass.clear();
-        self.inv_mass.resize(n, 1.0 / mesh.vertex_mass_kg());
-        self.x_prev.resize(n, Vec3::ZERO);
+        self.prepare(mesh);
+        self.inv_mass.fill(1.0 / mesh.vertex_mass_kg());
         if let Some((g, _)) = &gripper {
             assert_eq!(
                 g.attached.len(),
@@ -127,6 +485,8 @@ impl Solver {
                 self.inv_mass[a as usize] = 0.0;
             }
         }
+        self.x.load(&state.positions);
+        self.v.load(&state.velocities);
 
         let h = dt_s / substeps as f32;
         let start_centre = gripper.as_ref().map(|(g, _)| g.centre);
@@ -135,6 +495,7 @@ impl Solver {
             max_speed_m_s: 0.0,
             contacts_last_substep: 0,
         };
+        let mut result = Ok(());
         for k in 1..=substeps {
             // Gripper path: linear from the start centre to the target; exactly the target after the last substep.
             let sphere = match (&mut gripper, start_centre) {
@@ -149,125 +510,175 @@ impl Solver {
                 }
                 _ => None,
             };
-            let (contacts, max_speed) = self.substep(mesh, state, world, params, sphere, h, k)?;
-            stats.contacts_last_substep = contacts;
-            stats.max_speed_m_s = max_speed;
+            match self.substep(mesh, world, params, sphere, h, k) {
+                Ok((contacts, max_speed)) => {
+                    stats.contacts_last_substep = contacts;
+                    stats.max_speed_m_s = max_speed;
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
         }
-        Ok(stats)
+        self.x.store(&mut state.positions);
+        self.v.store(&mut state.velocities);
+        result.map(|()| stats)
     }
 
-    /// One substep of length `h`; `sphere` is the gripper's centre at the substep start and the gripper (already
-    /// moved to its end-of-substep centre).
+    /// One substep of length `h` on the solver's arrays; `sphere` is the gripper's centre at the substep start and
+    /// the gripper (already moved to its end-of-substep centre).
     fn substep(
         &mut self,
         mesh: &ClothMesh,
-        state: &mut ClothState,
         world: &CollisionWorld,
         params: &ClothParams,
         sphere: Option<(Vec3, &Gripper)>,
         h: f32,
         k: u32,
     ) -> Result<(u32, f32), Divergence> {
-        let x = &mut state.positions[..];
-        let v = &mut state.velocities[..];
-        let x_prev = &mut self.x_prev[..];
-        let inv_mass = &self.inv_mass[..];
-
-        // 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (physics.md 3.8).
-        let damp = (1.0 - params.damping_per_s * h).max(0.0);
-        let g_h = params.gravity_m_s2 * h;
-        for i in 0..x.len() {
-            x_prev[i] = x[i];
-            if inv_mass[i] > 0.0 {
-                let vi = (v[i] + g_h) * damp;
-                v[i] = vi;
-                x[i] += vi * h;
-            }
-        }
+        self.predict(params, h);
         // 2. Grasped vertices follow the gripper rigidly.
         if let Some((_, g)) = sphere {
             for (&a, &off) in g.attached.iter().zip(&g.offsets) {
-                x[a as usize] = g.centre + off;
+                self.x.set(a as usize, g.centre + off);
             }
         }
+        self.project_constraints(mesh, params, h);
+        let contacts = self.collide(world, params, sphere);
+        let max_speed = self.update_velocities(params, h, k)?;
+        Ok((contacts, max_speed))
+    }
 
-        // 3. One Gauss-Seidel pass over the distance constraints, family by family, lambda = 0 at the start:
-        // dlambda = -C / (w_i + w_j + alpha / h^2) (Macklin et al. 2016 eq. 18).
+    /// 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (physics.md 3.8).
+    fn predict(&mut self, params: &ClothParams, h: f32) {
+        let damp = (1.0 - params.damping_per_s * h).max(0.0);
+        let g_h = params.gravity_m_s2 * h;
+        predict_axis(
+            &mut self.x.x,
+            &mut self.x_prev.x,
+            &mut self.v.x,
+            g_h.x,
+            damp,
+            h,
+        );
+        predict_axis(
+            &mut self.x.y,
+            &mut self.x_prev.y,
+            &mut self.v.y,
+            g_h.y,
+            damp,
+            h,
+        );
+        predict_axis(
+            &mut self.x.z,
+            &mut self.x_prev.z,
+            &mut self.v.z,
+            g_h.z,
+            damp,
+            h,
+        );
+    }
+
+    /// 3. One Gauss-Seidel pass over all distance constraints, colour by colour (module doc).
+    fn project_constraints(&mut self, mesh: &ClothMesh, params: &ClothParams, h: f32) {
+        let spec = mesh.spec();
+        let (dx, dy) = (spec.spacing_x_m(), spec.spacing_y_m());
         let inv_h2 = 1.0 / (h * h);
-        let cons = mesh.constraints();
-        for (family, range) in ConstraintFamily::ALL.iter().zip(mesh.family_ranges()) {
-            let alpha_tilde = family.compliance_m_per_n(params) * inv_h2;
-            for c in &cons[range.clone()] {
-                let (i, j) = (c.i as usize, c.j as usize);
-                let (wi, wj) = (inv_mass[i], inv_mass[j]);
-                let denom_w = wi + wj;
-                if denom_w == 0.0 {
-                    continue;
-                }
-                let d = x[i] - x[j];
-                let len = d.length();
-                if len <= 1e-9 {
-                    continue;
-                }
-                // s = dlambda / |d|, so that the correction along n = d / |d| is d * s.
-                let s = -(len - c.rest_m) / ((denom_w + alpha_tilde) * len);
-                x[i] += d * (s * wi);
-                x[j] -= d * (s * wj);
-            }
+        let coeffs = |rest_m: f32, alpha: f32| Coeffs {
+            rest_m,
+            alpha_tilde: alpha * inv_h2,
+        };
+        // Indexed by Stencil; the rest lengths of the regular grid (physics.md 3.1), one per stencil.
+        let table = [
+            coeffs(dx, params.stretch_compliance_m_per_n),
+            coeffs(dy, params.stretch_compliance_m_per_n),
+            coeffs((dx * dx + dy * dy).sqrt(), params.shear_compliance_m_per_n),
+            coeffs(2.0 * dx, params.bend_compliance_m_per_n),
+            coeffs(2.0 * dy, params.bend_compliance_m_per_n),
+        ];
+        for sweep in &self.plan {
+            run_sweep(
+                &mut self.x,
+                &self.inv_mass,
+                sweep.kind,
+                table[sweep.stencil.index()],
+            );
         }
+    }
 
-        // 4. Collisions of the free vertices, friction against x_prev.
-        let margin = params.collision_margin_m;
-        let mu = params.friction;
-        let mut contacts = 0u32;
-        for i in 0..x.len() {
-            if inv_mass[i] == 0.0 {
-                continue;
-            }
-            let mut p = x[i];
-            contacts += world.resolve_static(&mut p, x_prev[i], margin, mu);
-            if let Some((c_prev, g)) = sphere {
-                contacts +=
-                    resolve_sphere(c_prev, g.centre, g.radius_m, &mut p, x_prev[i], margin, mu)
-                        as u32;
-            }
-            x[i] = p;
-        }
+    /// 4. Collisions of the free vertices, friction against x_prev. Returns the number of contacts.
+    fn collide(
+        &mut self,
+        world: &CollisionWorld,
+        params: &ClothParams,
+        sphere: Option<(Vec3, &Gripper)>,
+    ) -> u32 {
+        let sphere = sphere.map(|(centre_prev, g)| SphereMotion {
+            centre_prev,
+            centre: g.centre,
+            radius_m: g.radius_m,
+        });
+        world.resolve_all(
+            &mut self.x,
+            &mut self.x_spare,
+            &self.x_prev,
+            &self.inv_mass,
+            params.collision_margin_m,
+            params.friction,
+            sphere,
+        )
+    }
 
-        // 5. Velocities from positions, divergence check.
+    /// 5. Velocities from positions, v = (x - x_prev) / h, and the divergence check. Returns the largest speed.
+    fn update_velocities(
+        &mut self,
+        params: &ClothParams,
+        h: f32,
+        k: u32,
+    ) -> Result<f32, Divergence> {
         let inv_h = 1.0 / h;
+        velocity_axis(&mut self.v.x, &self.x.x, &self.x_prev.x, inv_h);
+        velocity_axis(&mut self.v.y, &self.x.y, &self.x_prev.y, inv_h);
+        velocity_axis(&mut self.v.z, &self.x.z, &self.x_prev.z, inv_h);
+        let (max2, bad) = max_speed2(&self.v.x, &self.v.y, &self.v.z);
+        let max_speed = max2.sqrt();
+        if bad || max_speed > params.max_speed_m_s {
+            return Err(self.divergence(params, k));
+        }
+        Ok(max_speed)
+    }
+
+    /// The exact divergence report, scanned in vertex order: the first vertex with a non-finite position or
+    /// velocity, else the fastest vertex (the first of equals).
+    #[cold]
+    fn divergence(&self, params: &ClothParams, k: u32) -> Divergence {
         let mut max2 = 0.0f32;
         let mut fastest = 0u32;
-        for i in 0..x.len() {
-            let vi = (x[i] - x_prev[i]) * inv_h;
-            v[i] = vi;
-            if !(x[i].is_finite() && vi.is_finite()) {
-                return Err(Divergence {
+        for i in 0..self.inv_mass.len() {
+            let (x, v) = (self.x.get(i), self.v.get(i));
+            if !(x.is_finite() && v.is_finite()) {
+                return Divergence {
                     substep: k,
                     reason: DivergenceReason::NonFinite { vertex: i as u32 },
-                });
+                };
             }
-            let s2 = vi.length_squared();
+            let s2 = v.length_squared();
             if s2 > max2 {
                 max2 = s2;
                 fastest = i as u32;
             }
         }
-        let max_speed = max2.sqrt();
-        if max_speed > params.max_speed_m_s {
-            return Err(Divergence {
-                substep: k,
-                reason: DivergenceReason::TooFast {
-                    vertex: fastest,
-                    speed_m_s: max_speed,
-                    limit_m_s: params.max_speed_m_s,
-                },
-            });
+        Divergence {
+            substep: k,
+            reason: DivergenceReason::TooFast {
+                vertex: fastest,
+                speed_m_s: max2.sqrt(),
+                limit_m_s: params.max_speed_m_s,
+            },
         }
-        Ok((contacts, max_speed))
     }
 }
-
 /// Advances `state` by `dt_s` in `substeps` equal XPBD substeps (module doc). If `gripper` is given it moves
 /// linearly from `gripper.centre` to the target over the substeps (`centre == target` at the end), its attached
 /// vertices follow it exactly (inverse mass 0) and the sphere collides with the free vertices.
@@ -294,6 +705,83 @@ pub fn step(
 mod tests {
     use super::*;
     use crate::GridSpec;
+
+    /// The vertex pairs of one sweep, in lane order.
+    fn sweep_pairs_of(kind: SweepKind) -> Vec<(u32, u32)> {
+        match kind {
+            SweepKind::Offset { start, off, len } => {
+                (start..start + len).map(|a| (a, a + off)).collect()
+            }
+            SweepKind::Pairs { start, end } => (start..end)
+                .step_by(2)
+                .filter(|a| a + 1 < end)
+                .map(|a| (a, a + 1))
+                .collect(),
+            SweepKind::SkipOnePairs { start, end } => (start..end)
+                .filter(|a| (a - start) % 4 < 2 && a + 2 < end)
+                .map(|a| (a, a + 2))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn colour_plan_projects_every_mesh_constraint_once_with_independent_lanes() {
+        let params = ClothParams::default();
+        for (nx, ny) in [
+            (40, 53),
+            (7, 5),
+            (6, 3),
+            (5, 6),
+            (2, 2),
+            (1, 5),
+            (5, 1),
+            (3, 9),
+        ] {
+            let spec = GridSpec {
+                n_x: nx,
+                n_y: ny,
+                width_m: 0.7,
+                length_m: 0.9,
+            };
+            let mesh = ClothMesh::grid(&spec, &params).unwrap();
+            let (dx, dy) = (spec.spacing_x_m(), spec.spacing_y_m());
+            let rest = [dx, dy, (dx * dx + dy * dy).sqrt(), 2.0 * dx, 2.0 * dy];
+            let mut planned = Vec::new();
+            for sweep in colour_plan(nx, ny) {
+                let pairs = sweep_pairs_of(sweep.kind);
+                // Independent lanes: no vertex twice in one sweep, so the SIMD loop equals sequential projection.
+                let mut seen = vec![false; mesh.n_vertices()];
+                for &(a, b) in &pairs {
+                    for v in [a, b] {
+                        assert!(
+                            !seen[v as usize],
+                            "{nx}x{ny}: vertex {v} twice in {sweep:?}"
+                        );
+                        seen[v as usize] = true;
+                    }
+                    // The stencil's rest length is the mesh's rest length of that constraint, up to the rounding of
+                    // the two f32 rest positions the mesh subtracts (a few ulps of 0.45 m, ~1e-7 m).
+                    let l0 = (mesh.rest_positions()[a as usize]
+                        - mesh.rest_positions()[b as usize])
+                        .length();
+                    let l = rest[sweep.stencil.index()];
+                    assert!((l - l0).abs() <= 2.5e-7, "{nx}x{ny}: {a}-{b}: {l} vs {l0}");
+                }
+                planned.extend(pairs.into_iter().map(|(a, b)| (a.min(b), a.max(b))));
+            }
+            let mut expected: Vec<(u32, u32)> = mesh
+                .constraints()
+                .iter()
+                .map(|c| (c.i.min(c.j), c.i.max(c.j)))
+                .collect();
+            planned.sort_unstable();
+            expected.sort_unstable();
+            assert_eq!(
+                planned, expected,
+                "{nx}x{ny}: plan differs from the mesh's constraints"
+            );
+        }
+    }
 
     #[test]
     fn free_fall_without_contact_follows_symplectic_euler() {

@@ -1,6 +1,7 @@
 //! Contact physics: Coulomb friction on an incline (physics.md section 6, item 4), and a sheet dropped on a capsule
 //! lying on a box that settles without penetrating anything (item 3, drape test of item 7).
 
+use cloth::reference::ReferenceSolver;
 use cloth::{
     BoxCollider, Capsule, ClothMesh, ClothParams, ClothState, CollisionWorld, GridSpec, Plane,
     Solver, Vec3,
@@ -115,8 +116,14 @@ fn frictionless_patch_slides_with_g_sin_theta() {
     );
 }
 
-#[test]
-fn sheet_dropped_on_a_capsule_lying_on_a_box_settles_without_penetration() {
+/// Drops a 20 x 20 sheet on a capsule lying on a table for `steps` x 10 ms with the fast or the reference solver;
+/// returns the final state, the deepest penetration seen, the largest max speed over the last `window` steps and
+/// the contacts of the last substep.
+fn drop_on_capsule(
+    use_reference: bool,
+    steps: usize,
+    window: usize,
+) -> (ClothMesh, CollisionWorld, ClothState, f32, f32, u32) {
     let spec = GridSpec {
         n_x: 20,
         n_y: 20,
@@ -133,32 +140,59 @@ fn sheet_dropped_on_a_capsule_lying_on_a_box_settles_without_penetration() {
     let world = CollisionWorld::new(vec![capsule], vec![table], Some(0.0));
     let mut state = ClothState::placed(&mesh, Vec3::new(0.02, 0.05, 0.9), 0.2);
     let mut solver = Solver::new(&mesh);
+    let mut reference = ReferenceSolver::new(&mesh);
     let mut worst_depth = 0.0f32;
+    let mut window_speed = 0.0f32;
     let mut contacts = 0;
-    for _ in 0..500 {
-        let stats = solver
-            .step(&mesh, &mut state, &world, &params, None, 0.01, 6)
-            .unwrap();
+    for n in 0..steps {
+        let stats = if use_reference {
+            reference.step(&mesh, &mut state, &world, &params, None, 0.01, 6)
+        } else {
+            solver.step(&mesh, &mut state, &world, &params, None, 0.01, 6)
+        }
+        .unwrap();
         contacts = stats.contacts_last_substep;
         for p in &state.positions {
             worst_depth = worst_depth.max(world.penetration_depth_m(*p));
         }
+        if n + window >= steps {
+            window_speed = window_speed.max(stats.max_speed_m_s);
+        }
     }
-    let max_speed = state.max_speed_m_s();
-    let top_z = state.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
-    let low_z = state.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
-    eprintln!(
-        "drop: worst depth {worst_depth:e} m, max speed after 5 s {max_speed} m/s, z {low_z}..{top_z}, contacts {contacts}, max strain {}",
-        mesh.max_edge_strain(&state)
-    );
-    assert!(
-        worst_depth <= 0.002,
-        "a vertex was {worst_depth} m inside a shape"
-    );
-    assert!(max_speed < 0.02, "still moving at {max_speed} m/s");
-    // Draped over the capsule (top 0.62 + margin) with the flaps hanging over the table's long sides.
-    assert!((top_z - 0.626).abs() < 0.01, "top z {top_z}");
-    assert!(low_z < 0.45, "flaps do not hang: lowest z {low_z}");
-    // It rests on the capsule and the table edges (measured: 49 vertex contacts in the last substep).
-    assert!(contacts > 20, "only {contacts} contacts");
+    (mesh, world, state, worst_depth, window_speed, contacts)
+}
+
+#[test]
+fn sheet_dropped_on_a_capsule_lying_on_a_box_settles_without_penetration() {
+    // Run with both solvers: the criterion must not depend on the Gauss-Seidel order. The corner flaps swing out
+    // slowly (damping 1/s), so "settled" is judged over a whole second (6-7 s), not at one instant: a single sample
+    // at 5 s read 0.013 m/s for the reference and 0.026 m/s for the fast solver, while both exceed 0.02 m/s at other
+    // instants around 5 s.
+    for use_reference in [false, true] {
+        let (mesh, world, state, worst_depth, max_speed, contacts) =
+            drop_on_capsule(use_reference, 700, 100);
+        let top_z = state.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+        let low_z = state.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+        eprintln!(
+            "drop (reference {use_reference}): worst depth {worst_depth:e} m, max speed over 6-7 s {max_speed} m/s, \
+             z {low_z}..{top_z}, contacts {contacts}, max strain {}",
+            mesh.max_edge_strain(&state)
+        );
+        assert!(
+            worst_depth <= 0.002,
+            "a vertex was {worst_depth} m inside a shape"
+        );
+        assert!(max_speed < 0.02, "still moving at {max_speed} m/s");
+        // Draped over the capsule (top 0.62 + margin) with the flaps hanging over the table's long sides.
+        assert!((top_z - 0.626).abs() < 0.01, "top z {top_z}");
+        assert!(low_z < 0.45, "flaps do not hang: lowest z {low_z}");
+        // It rests on the capsule and the table edges (measured: 49 vertex contacts in the last substep).
+        assert!(contacts > 20, "only {contacts} contacts");
+        assert!(
+            state
+                .positions
+                .iter()
+                .all(|p| world.penetration_depth_m(*p) <= 0.002)
+        );
+    }
 }

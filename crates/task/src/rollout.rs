@@ -7,7 +7,7 @@
 //! 4. lift: while z <= mattress top + 0.40 m, raise by 5 mm and step once (10 ms);
 //! 5. move: n = max over x, y of |floor(d_i / 5 mm)| steps (Python floor division), each moving d / n, where
 //!    d = r - (x-y of the grasped vertex);
-//! 6. hold 20 steps; release; settle 50 steps;
+//! 6. hold 20 steps; release (the gripper sphere stops colliding); settle 50 steps;
 //! 7. score the final blanket (coverage, reward with the scene's pruning, metrics).
 //!
 //! A diverged simulation (non-finite or exploding velocities) is an [`Outcome`], not an error: the rollout stops
@@ -167,8 +167,11 @@ pub fn rollout_observed(scene: &Scene, action: &Action, mut observe: impl FnMut(
     let mut solver = Solver::new(&scene.mesh);
     // One control step; returns false when the solver diverged.
     let mut advance = |phase: Phase, target: Option<Vec3>, cloth: &mut ClothState, gripper: &mut Gripper, outcome: &mut Outcome| -> bool {
+        // After the release the gripper opens and no longer touches the blanket. (Keeping the sphere as a
+        // collider would eject the vertices it held, which sit inside it, at radius / substep: tens of m/s.)
         let target = target.unwrap_or(gripper.centre);
-        let result = solver.step(&scene.mesh, cloth, &scene.world, &cfg.cloth, Some((&mut *gripper, target)), dt, substeps);
+        let held = if phase == Phase::Settle { None } else { Some((&mut *gripper, target)) };
+        let result = solver.step(&scene.mesh, cloth, &scene.world, &cfg.cloth, held, dt, substeps);
         let ok = match result {
             Ok(_) => true,
             Err(d) => {

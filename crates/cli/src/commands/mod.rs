@@ -1,6 +1,6 @@
 //! One module per subcommand.
 
-mod sim;
+pub mod sim;
 
 use std::process::ExitCode;
 

@@ -1,16 +1,54 @@
 //! `bedding sim`: one rollout with a reward breakdown, optionally as JSON and as a picture.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use clap::ValueEnum;
 use human::PointClass;
 use serde_json::json;
 use task::{Action, Outcome, PoseMode, Rollout, Scene, SceneSpec, rollout};
 
-use crate::args::{PoseArg, SimArgs};
 use crate::config::Config;
 use crate::render::{PointState, RolloutPicture, render_rollout_png};
+
+/// Pose choice for `sim`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PoseArg {
+    /// The nominal pose (no joint noise).
+    Nominal,
+    /// A random pose drawn from the seed.
+    Random,
+}
+
+/// Flags of `bedding sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// The action gx,gy,rx,ry: grasp and release points in normalised bed units, each in [-1, 1]
+    /// (x scales by 0.44 m, y by 1.05 m; head at y = -1).
+    #[arg(long, allow_hyphen_values = true, value_name = "GX,GY,RX,RY")]
+    pub action: String,
+    /// Target body part: a name (lower-legs, right-lower-leg, left-arm, upper-body, lower-body, entire-body, ...),
+    /// an alias (legs) or the reference's code 0-15.
+    #[arg(long)]
+    pub target: Option<String>,
+    /// Nominal or seeded random pose.
+    #[arg(long, value_enum, default_value_t = PoseArg::Random)]
+    pub pose: PoseArg,
+    /// Randomise the blanket's drop pose (x +-2 cm, y -25..+5 cm, yaw +-45 deg).
+    #[arg(long)]
+    pub vary_blanket: bool,
+    /// Randomise the body shape (height 1.60-1.85 m).
+    #[arg(long)]
+    pub vary_body: bool,
+    /// XPBD substeps per 10 ms control step (overrides physics.substeps).
+    #[arg(long)]
+    pub substeps: Option<u32>,
+    /// Write a before/after picture of the rollout to this PNG file.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+}
 
 /// Runs `bedding sim`.
 pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<ExitCode> {
@@ -22,6 +60,10 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
         config.physics.substeps = n;
     }
     config.validate()?;
+    if let Some(path) = &args.png {
+        // Fail before simulating, not after.
+        crate::io::check_parent_dir(path)?;
+    }
     let spec = SceneSpec {
         target: config.target,
         pose: match args.pose {

@@ -1,0 +1,142 @@
+//! The records of a data-collection file (JSON Lines), shared by `collect`, `merge`, `train` and `eval`.
+//!
+//! A collection file is one [`Header`] line followed by one [`RolloutRecord`] line per rollout, in pose order and,
+//! within a pose, in generation and candidate order. Records are appended a whole generation at a time, so a file
+//! never holds a torn record except, after a crash, a partial last line, which `--resume` drops with a warning.
+//! Files and I/O belong to the `cli` crate; this module only defines and checks the data.
+
+use human::Target;
+use serde::{Deserialize, Serialize};
+use task::{Counts, Reward, Rollout};
+
+/// The `format` field of every collection header.
+pub const COLLECT_FORMAT: &str = "bedding-collect";
+/// Version of the record layout; bump it when a field changes meaning.
+pub const COLLECT_FORMAT_VERSION: u32 = 1;
+
+/// First line of a collection file: what produced it, so files of different plans are never mixed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    /// Always [`COLLECT_FORMAT`].
+    pub format: String,
+    /// Always [`COLLECT_FORMAT_VERSION`] for files this version writes.
+    pub format_version: u32,
+    /// Version of bedding that wrote the file.
+    pub bedding_version: String,
+    /// The target body part.
+    pub target: Target,
+    /// Master seed of the collection plan (pose k uses `pose_seed(seed, k)`).
+    pub seed: u64,
+    /// Total rollout budget of the whole plan (all shards).
+    pub rollouts: u64,
+    /// This file's shard index K (0-based) and shard count N: it holds poses K, K+N, K+2N, ...
+    pub shard: [u32; 2],
+    /// The blanket drop pose is randomised.
+    pub vary_blanket: bool,
+    /// The body shape is randomised.
+    pub vary_body: bool,
+    /// Hash (FNV-1a 64, hex) of the canonical JSON of the full configuration; equal plans have equal hashes.
+    pub config_hash: String,
+    /// The full configuration (the `cli::config::Config` TOML tree as JSON).
+    pub config: serde_json::Value,
+}
+
+/// One rollout of the collection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RolloutRecord {
+    /// Global pose index in the plan (0-based).
+    pub pose: u64,
+    /// Seed of the scene of this pose.
+    pub pose_seed: u64,
+    /// CMA-ES generation within the pose (0-based).
+    pub generation: u32,
+    /// Candidate index within the generation (0-based).
+    pub candidate: u32,
+    /// Evaluations used on this pose before this one.
+    pub evaluation: u32,
+    /// The 12-number observation of the pose.
+    pub observation: [f32; 12],
+    /// The action (normalised units).
+    pub action: [f32; 4],
+    /// Reward terms.
+    pub reward: Reward,
+    /// Point counts.
+    pub counts: Counts,
+    /// F1 of the rollout.
+    pub f1: f32,
+    /// `completed` or `diverged`.
+    pub outcome: String,
+    /// Control step of the divergence, when diverged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diverged_step: Option<u32>,
+    /// No vertex within 2.8 cm of the grasp point.
+    pub clipped: bool,
+}
+
+impl RolloutRecord {
+    /// The record of a finished rollout.
+    pub fn new(pose: u64, pose_seed: u64, generation: u32, candidate: u32, evaluation: u32, observation: [f32; 12], r: &Rollout) -> RolloutRecord {
+        let (outcome, diverged_step) = match &r.outcome {
+            task::Outcome::Completed => ("completed".to_string(), None),
+            task::Outcome::Diverged { step, .. } => ("diverged".to_string(), Some(*step)),
+        };
+        RolloutRecord {
+            pose,
+            pose_seed,
+            generation,
+            candidate,
+            evaluation,
+            observation,
+            action: r.action.unit(),
+            reward: r.reward,
+            counts: r.counts,
+            f1: r.metrics.f1,
+            outcome,
+            diverged_step,
+            clipped: r.clipped,
+        }
+    }
+}
+
+/// The scene seed of pose `k` of a plan with master seed `seed` (SplitMix64 of both, so neighbouring poses and
+/// neighbouring master seeds give unrelated scenes).
+pub fn pose_seed(seed: u64, k: u64) -> u64 {
+    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// FNV-1a 64 of bytes, as 16 hex digits (config and data-file fingerprints).
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pose_seeds_differ_between_poses_and_master_seeds() {
+        let a: Vec<u64> = (0..100).map(|k| pose_seed(1, k)).collect();
+        let mut sorted = a.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 100);
+        assert_ne!(pose_seed(1, 0), pose_seed(2, 0));
+        assert_eq!(pose_seed(7, 3), pose_seed(7, 3));
+    }
+
+    #[test]
+    fn fnv_matches_the_published_test_vector() {
+        // FNV-1a 64 of "a" is 0xaf63dc4c8601ec8c (Fowler/Noll/Vo reference vectors).
+        assert_eq!(fnv1a_hex(b"a"), "af63dc4c8601ec8c");
+    }
+}
