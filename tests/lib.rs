@@ -20,7 +20,8 @@ pub fn random_actions(n: usize, seed: u64) -> Vec<Action> {
 
 /// A random-pose scene for `target` and `seed` with the default configuration.
 pub fn scene(target: human::Target, seed: u64) -> Scene {
-    Scene::build(&TaskConfig::default(), SceneSpec::new(target), seed).expect("default scene builds")
+    Scene::build(&TaskConfig::default(), SceneSpec::new(target), seed)
+        .expect("default scene builds")
 }
 
 /// FNV-1a digest of a blanket state's position and velocity bits.

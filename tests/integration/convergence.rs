@@ -9,7 +9,11 @@ use rayon::prelude::*;
 use task::{Scene, rollout};
 
 fn covered_count(scene: &Scene, action: &task::Action) -> f32 {
-    rollout(scene, action).covered.iter().filter(|&&c| c).count() as f32
+    rollout(scene, action)
+        .covered
+        .iter()
+        .filter(|&&c| c)
+        .count() as f32
 }
 
 fn mean_abs_diff(a: &[f32], b: &[f32]) -> f32 {
@@ -31,7 +35,8 @@ fn covered_counts_converge_with_substeps_within_the_chaos_floor() {
         p.y += 0.001 * angle.sin();
     }
     let actions = random_actions(40, 2024);
-    let counts = |s: &Scene| -> Vec<f32> { actions.par_iter().map(|a| covered_count(s, a)).collect() };
+    let counts =
+        |s: &Scene| -> Vec<f32> { actions.par_iter().map(|a| covered_count(s, a)).collect() };
     let at_n = counts(&base);
     let at_2n = counts(&fine);
     let at_n_jitter = counts(&jittered);
@@ -43,5 +48,8 @@ fn covered_counts_converge_with_substeps_within_the_chaos_floor() {
         100.0 * substep_diff / total,
         100.0 * chaos_floor / total
     );
-    assert!(substep_diff <= chaos_floor, "substep difference {substep_diff} exceeds the chaos floor {chaos_floor}");
+    assert!(
+        substep_diff <= chaos_floor,
+        "substep difference {substep_diff} exceeds the chaos floor {chaos_floor}"
+    );
 }

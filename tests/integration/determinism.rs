@@ -17,7 +17,10 @@ fn same_seed_gives_identical_scene_and_rollout() {
     assert_eq!(digest(&ra.cloth), digest(&rb.cloth));
     assert_eq!(ra.reward.total.to_bits(), rb.reward.total.to_bits());
     let c = scene(Target::RightLowerLeg, 4);
-    assert_ne!(a.observation, c.observation, "different seeds give different poses");
+    assert_ne!(
+        a.observation, c.observation,
+        "different seeds give different poses"
+    );
 }
 
 #[test]
@@ -25,11 +28,19 @@ fn results_do_not_depend_on_the_thread_count() {
     let s = scene(Target::LowerLegs, 8);
     let actions = random_actions(4, 17);
     let run = |threads: usize| -> Vec<(u64, u32)> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| actions.par_iter().map(|a| {
-            let r = rollout(&s, a);
-            (digest(&r.cloth), r.reward.total.to_bits())
-        }).collect())
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            actions
+                .par_iter()
+                .map(|a| {
+                    let r = rollout(&s, a);
+                    (digest(&r.cloth), r.reward.total.to_bits())
+                })
+                .collect()
+        })
     };
     assert_eq!(run(1), run(2));
 }

@@ -29,7 +29,11 @@ fn no_penetration_after_the_drop_and_during_rollouts() {
             let mut worst = 0.0f32;
             let r = rollout_observed(&s, a, |view| {
                 // Grasped vertices are kinematic: they follow the gripper and are not collision-projected.
-                worst = worst.max(max_depth(&s.world, &view.cloth.positions, &view.gripper.attached));
+                worst = worst.max(max_depth(
+                    &s.world,
+                    &view.cloth.positions,
+                    &view.gripper.attached,
+                ));
             });
             worst.max(max_depth(&s.world, &r.cloth.positions, &[]))
         })

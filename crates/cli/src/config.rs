@@ -32,6 +32,8 @@ pub struct Config {
     pub rollout: RolloutConfig,
     /// Reward.
     pub reward: RewardConfig,
+    /// CMA-ES data collection (`bedding collect`).
+    pub collect: policy::collect::CollectConfig,
 }
 
 impl Default for Config {
@@ -48,6 +50,7 @@ impl Default for Config {
             pose: t.pose,
             rollout: t.rollout,
             reward: t.reward,
+            collect: policy::collect::CollectConfig::default(),
         }
     }
 }
@@ -55,11 +58,16 @@ impl Default for Config {
 impl Config {
     /// Loads a TOML file over the defaults (missing keys keep their defaults; unknown keys are errors).
     pub fn load(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config {}", path.display()))?;
         let config: Config = toml::from_str(&text).map_err(|e| {
             // toml's messages span several lines; keep the first one, which names the key.
             let msg = e.message().lines().next().unwrap_or("").to_string();
-            let at = e.span().map(|s| line_of(&text, s.start)).map(|l| format!(" (line {l})")).unwrap_or_default();
+            let at = e
+                .span()
+                .map(|s| line_of(&text, s.start))
+                .map(|l| format!(" (line {l})"))
+                .unwrap_or_default();
             anyhow::anyhow!("config {}{at}: {msg}", path.display())
         })?;
         Ok(config)
@@ -86,7 +94,9 @@ impl Config {
 
     /// Validates every section.
     pub fn validate(&self) -> Result<()> {
-        self.task().validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))
+        self.task()
+            .validate()
+            .map_err(|e| anyhow::anyhow!("invalid config: {e}"))
     }
 }
 
@@ -102,7 +112,11 @@ mod tests {
     fn assets_default_toml_matches_the_built_in_defaults() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/default.toml");
         let on_disk = std::fs::read_to_string(path).expect("assets/default.toml exists");
-        assert_eq!(on_disk, Config::default_toml(), "regenerate with `cargo run -p cli -- config > assets/default.toml`");
+        assert_eq!(
+            on_disk,
+            Config::default_toml(),
+            "regenerate with `cargo run -p cli -- config > assets/default.toml`"
+        );
     }
 
     #[test]

@@ -3,7 +3,10 @@
 use std::process::{Command, Output};
 
 fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 fn stderr_of(out: &Output) -> String {
@@ -15,24 +18,68 @@ fn assert_usage_error(args: &[&str], needle: &str) {
     let out = bedding(args);
     let err = stderr_of(&out);
     assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
-    assert_eq!(err.lines().count(), 1, "args {args:?}: one line expected, got {err:?}");
+    assert_eq!(
+        err.lines().count(),
+        1,
+        "args {args:?}: one line expected, got {err:?}"
+    );
     assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains(needle), "args {args:?}: {err:?} lacks {needle:?}");
+    assert!(
+        err.contains(needle),
+        "args {args:?}: {err:?} lacks {needle:?}"
+    );
     assert!(out.stdout.is_empty(), "nothing on stdout for an error");
 }
 
 #[test]
 fn sim_json_has_the_documented_fields() {
-    let out = bedding(&["sim", "--action", "0,0.5,0,-0.5", "--target", "legs", "--seed", "2", "--json"]);
+    let out = bedding(&[
+        "sim",
+        "--action",
+        "0,0.5,0,-0.5",
+        "--target",
+        "legs",
+        "--seed",
+        "2",
+        "--json",
+    ]);
     assert!(out.status.success(), "{}", stderr_of(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    for key in ["target", "seed", "action", "grasp_m", "release_m", "reward", "counts", "f1", "outcome", "clipped", "observation", "timing_ms"] {
+    for key in [
+        "target",
+        "seed",
+        "action",
+        "grasp_m",
+        "release_m",
+        "reward",
+        "counts",
+        "f1",
+        "outcome",
+        "clipped",
+        "observation",
+        "timing_ms",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
-    for key in ["total", "uncover_target", "uncover_nontarget", "cover_head", "distance"] {
+    for key in [
+        "total",
+        "uncover_target",
+        "uncover_nontarget",
+        "cover_head",
+        "distance",
+    ] {
         assert!(v["reward"][key].is_number(), "reward.{key}");
     }
-    for key in ["target_total", "target_uncovered", "nontarget_total", "nontarget_uncovered", "head_total", "head_covered", "nontarget_pruned", "head_pruned"] {
+    for key in [
+        "target_total",
+        "target_uncovered",
+        "nontarget_total",
+        "nontarget_uncovered",
+        "head_total",
+        "head_covered",
+        "nontarget_pruned",
+        "head_pruned",
+    ] {
         assert!(v["counts"][key].is_u64(), "counts.{key}");
     }
     assert_eq!(v["target"], "lower-legs");
@@ -48,7 +95,15 @@ fn sim_writes_a_png_and_a_readable_summary() {
     let dir = std::env::temp_dir().join(format!("bedding-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join("rollout.png");
-    let out = bedding(&["sim", "--action", "0.3,0.5,0,0", "--pose", "nominal", "--png", png.to_str().unwrap()]);
+    let out = bedding(&[
+        "sim",
+        "--action",
+        "0.3,0.5,0,0",
+        "--pose",
+        "nominal",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr_of(&out));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("reward") && text.contains("F1"), "{text}");
@@ -71,11 +126,38 @@ fn bad_actions_are_one_line_errors_with_exit_code_2() {
 
 #[test]
 fn bad_targets_flags_and_files_are_one_line_errors_with_exit_code_2() {
-    assert_usage_error(&["sim", "--action", "0,0,0,0", "--target", "elbow"], "--target");
-    assert_usage_error(&["sim", "--action", "0,0,0,0", "--target", "16"], "--target");
-    assert_usage_error(&["sim", "--action", "0,0,0,0", "--substeps", "0"], "physics.substeps");
-    assert_usage_error(&["sim", "--action", "0,0,0,0", "--config", "/nonexistent/bedding.toml"], "cannot read config");
-    assert_usage_error(&["sim", "--action", "0,0,0,0", "--png", "/nonexistent/dir/x.png"], "does not exist");
+    assert_usage_error(
+        &["sim", "--action", "0,0,0,0", "--target", "elbow"],
+        "--target",
+    );
+    assert_usage_error(
+        &["sim", "--action", "0,0,0,0", "--target", "16"],
+        "--target",
+    );
+    assert_usage_error(
+        &["sim", "--action", "0,0,0,0", "--substeps", "0"],
+        "physics.substeps",
+    );
+    assert_usage_error(
+        &[
+            "sim",
+            "--action",
+            "0,0,0,0",
+            "--config",
+            "/nonexistent/bedding.toml",
+        ],
+        "cannot read config",
+    );
+    assert_usage_error(
+        &[
+            "sim",
+            "--action",
+            "0,0,0,0",
+            "--png",
+            "/nonexistent/dir/x.png",
+        ],
+        "does not exist",
+    );
     assert_usage_error(&["frobnicate"], "frobnicate");
 }
 
@@ -84,5 +166,8 @@ fn config_prints_the_default_toml() {
     let out = bedding(&["config"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("[physics]") && text.contains("substeps"), "{text}");
+    assert!(
+        text.contains("[physics]") && text.contains("substeps"),
+        "{text}"
+    );
 }

@@ -78,7 +78,12 @@ impl Action {
         if unit.len() != 4 {
             return Err(ActionError::WrongCount(unit.len()));
         }
-        Action::new([unit[0] as f32, unit[1] as f32, unit[2] as f32, unit[3] as f32])
+        Action::new([
+            unit[0] as f32,
+            unit[1] as f32,
+            unit[2] as f32,
+            unit[3] as f32,
+        ])
     }
 
     /// The normalised components.
@@ -117,15 +122,21 @@ impl FromStr for Action {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = s.split(',').map(str::trim).collect();
         if parts.len() != 4 {
-            return Err(ActionError::WrongCount(if s.trim().is_empty() { 0 } else { parts.len() }));
+            return Err(ActionError::WrongCount(if s.trim().is_empty() {
+                0
+            } else {
+                parts.len()
+            }));
         }
         let mut unit = [0.0f32; 4];
         for (index, text) in parts.iter().enumerate() {
             let name = ACTION_COMPONENTS[index];
             // Rust's float parser accepts "inf" and "NaN"; those reach the finiteness check below.
-            unit[index] = text
-                .parse::<f32>()
-                .map_err(|_| ActionError::NotANumber { index, name, text: text.to_string() })?;
+            unit[index] = text.parse::<f32>().map_err(|_| ActionError::NotANumber {
+                index,
+                name,
+                text: text.to_string(),
+            })?;
         }
         Action::new(unit)
     }
@@ -150,12 +161,30 @@ mod tests {
 
     #[test]
     fn rejects_out_of_range_nan_inf_text_and_count() {
-        assert!(matches!("1.5,0,0,0".parse::<Action>(), Err(ActionError::OutOfRange { index: 0, .. })));
-        assert!(matches!("0,NaN,0,0".parse::<Action>(), Err(ActionError::NonFinite { index: 1, .. })));
-        assert!(matches!("0,0,inf,0".parse::<Action>(), Err(ActionError::NonFinite { index: 2, .. })));
-        assert!(matches!("0,0,0,x".parse::<Action>(), Err(ActionError::NotANumber { index: 3, .. })));
-        assert!(matches!("0,0,0".parse::<Action>(), Err(ActionError::WrongCount(3))));
-        assert!(matches!("".parse::<Action>(), Err(ActionError::WrongCount(0))));
+        assert!(matches!(
+            "1.5,0,0,0".parse::<Action>(),
+            Err(ActionError::OutOfRange { index: 0, .. })
+        ));
+        assert!(matches!(
+            "0,NaN,0,0".parse::<Action>(),
+            Err(ActionError::NonFinite { index: 1, .. })
+        ));
+        assert!(matches!(
+            "0,0,inf,0".parse::<Action>(),
+            Err(ActionError::NonFinite { index: 2, .. })
+        ));
+        assert!(matches!(
+            "0,0,0,x".parse::<Action>(),
+            Err(ActionError::NotANumber { index: 3, .. })
+        ));
+        assert!(matches!(
+            "0,0,0".parse::<Action>(),
+            Err(ActionError::WrongCount(3))
+        ));
+        assert!(matches!(
+            "".parse::<Action>(),
+            Err(ActionError::WrongCount(0))
+        ));
     }
 
     #[test]
@@ -164,6 +193,19 @@ mod tests {
         let bed = Bed::default();
         assert_eq!(a.grasp_m(&bed), [0.44, -1.05]);
         assert_eq!(a.release_m(&bed), [0.22, 0.525]);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn parsing_arbitrary_text_never_panics(text in ".{0,64}") {
+            let _ = text.parse::<Action>();
+        }
+
+        #[test]
+        fn any_in_range_action_round_trips_through_text(u in proptest::array::uniform4(-1.0f32..=1.0)) {
+            let a = Action::new(u).unwrap();
+            proptest::prop_assert_eq!(a.to_string().parse::<Action>().unwrap(), a);
+        }
     }
 
     #[test]

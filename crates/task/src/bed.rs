@@ -26,7 +26,12 @@ pub struct Bed {
 impl Default for Bed {
     fn default() -> Self {
         // reference.md 1.2: 0.88 m x 2.10 m mattress, top at 0.58 m, two 0.15 m thick boxes.
-        Bed { half_width_m: 0.44, half_length_m: 1.05, top_z_m: 0.58, thickness_m: 0.15 }
+        Bed {
+            half_width_m: 0.44,
+            half_length_m: 1.05,
+            top_z_m: 0.58,
+            thickness_m: 0.15,
+        }
     }
 }
 
@@ -42,7 +47,10 @@ impl Bed {
             crate::config::positive(name, v)?;
         }
         if self.thickness_m > self.top_z_m {
-            return Err(ConfigError::new("bed.thickness_m", "is larger than bed.top_z_m (mattress would go below the floor)"));
+            return Err(ConfigError::new(
+                "bed.thickness_m",
+                "is larger than bed.top_z_m (mattress would go below the floor)",
+            ));
         }
         Ok(())
     }
@@ -50,7 +58,11 @@ impl Bed {
     /// The mattress as an axis-aligned box collider.
     pub fn mattress(&self) -> BoxCollider {
         BoxCollider {
-            min: Vec3::new(-self.half_width_m, -self.half_length_m, self.top_z_m - self.thickness_m),
+            min: Vec3::new(
+                -self.half_width_m,
+                -self.half_length_m,
+                self.top_z_m - self.thickness_m,
+            ),
             max: Vec3::new(self.half_width_m, self.half_length_m, self.top_z_m),
         }
     }

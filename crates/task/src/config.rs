@@ -20,7 +20,10 @@ pub struct ConfigError {
 impl ConfigError {
     /// A new error for `field`.
     pub fn new(field: impl Into<String>, problem: impl Into<String>) -> ConfigError {
-        ConfigError { field: field.into(), problem: problem.into() }
+        ConfigError {
+            field: field.into(),
+            problem: problem.into(),
+        }
     }
 }
 
@@ -35,7 +38,10 @@ impl std::error::Error for ConfigError {}
 /// Err unless `v` is finite and > 0.
 pub(crate) fn positive(name: &str, v: f32) -> Result<(), ConfigError> {
     if !v.is_finite() || v <= 0.0 {
-        return Err(ConfigError::new(name, format!("must be a positive finite number, got {v}")));
+        return Err(ConfigError::new(
+            name,
+            format!("must be a positive finite number, got {v}"),
+        ));
     }
     Ok(())
 }
@@ -43,7 +49,10 @@ pub(crate) fn positive(name: &str, v: f32) -> Result<(), ConfigError> {
 /// Err unless `v` is finite and >= 0.
 pub(crate) fn non_negative(name: &str, v: f32) -> Result<(), ConfigError> {
     if !v.is_finite() || v < 0.0 {
-        return Err(ConfigError::new(name, format!("must be a finite number >= 0, got {v}")));
+        return Err(ConfigError::new(
+            name,
+            format!("must be a finite number >= 0, got {v}"),
+        ));
     }
     Ok(())
 }
@@ -51,7 +60,10 @@ pub(crate) fn non_negative(name: &str, v: f32) -> Result<(), ConfigError> {
 /// Err unless `lo <= hi` and both are finite.
 fn range(name: &str, r: [f32; 2]) -> Result<(), ConfigError> {
     if !r[0].is_finite() || !r[1].is_finite() || r[0] > r[1] {
-        return Err(ConfigError::new(name, format!("must be a finite range [low, high] with low <= high, got {r:?}")));
+        return Err(ConfigError::new(
+            name,
+            format!("must be a finite range [low, high] with low <= high, got {r:?}"),
+        ));
     }
     Ok(())
 }
@@ -70,7 +82,10 @@ pub struct PhysicsConfig {
 
 impl Default for PhysicsConfig {
     fn default() -> Self {
-        PhysicsConfig { control_step_s: 0.01, substeps: 6 }
+        PhysicsConfig {
+            control_step_s: 0.01,
+            substeps: 6,
+        }
     }
 }
 
@@ -186,21 +201,35 @@ impl TaskConfig {
         if self.physics.substeps == 0 || self.physics.substeps > MAX_SUBSTEPS {
             return Err(ConfigError::new(
                 "physics.substeps",
-                format!("must be between 1 and {MAX_SUBSTEPS}, got {}", self.physics.substeps),
+                format!(
+                    "must be between 1 and {MAX_SUBSTEPS}, got {}",
+                    self.physics.substeps
+                ),
             ));
         }
         if self.grid.n_x < 2 || self.grid.n_y < 2 {
-            return Err(ConfigError::new("grid", format!("needs at least 2 x 2 vertices, got {} x {}", self.grid.n_x, self.grid.n_y)));
+            return Err(ConfigError::new(
+                "grid",
+                format!(
+                    "needs at least 2 x 2 vertices, got {} x {}",
+                    self.grid.n_x, self.grid.n_y
+                ),
+            ));
         }
         if self.grid.n_x.saturating_mul(self.grid.n_y) > MAX_BLANKET_VERTICES {
             return Err(ConfigError::new(
                 "grid",
-                format!("{} x {} vertices is more than the limit of {MAX_BLANKET_VERTICES}", self.grid.n_x, self.grid.n_y),
+                format!(
+                    "{} x {} vertices is more than the limit of {MAX_BLANKET_VERTICES}",
+                    self.grid.n_x, self.grid.n_y
+                ),
             ));
         }
         positive("grid.width_m", self.grid.width_m)?;
         positive("grid.length_m", self.grid.length_m)?;
-        self.cloth.validate().map_err(|e| ConfigError::new("cloth", e.to_string()))?;
+        self.cloth
+            .validate()
+            .map_err(|e| ConfigError::new("cloth", e.to_string()))?;
         let b = &self.blanket;
         positive("blanket.drop_height_m", b.drop_height_m)?;
         positive("blanket.drop_duration_s", b.drop_duration_s)?;
@@ -212,23 +241,42 @@ impl TaskConfig {
         range("blanket.noise_x_m", b.noise_x_m)?;
         range("blanket.noise_y_m", b.noise_y_m)?;
         range("blanket.noise_yaw_deg", b.noise_yaw_deg)?;
-        if (b.drop_duration_s + b.settle_max_s) / self.physics.control_step_s > MAX_PHASE_STEPS as f32 {
-            return Err(ConfigError::new("blanket", "drop_duration_s + settle_max_s need more than 100000 control steps"));
+        if (b.drop_duration_s + b.settle_max_s) / self.physics.control_step_s
+            > MAX_PHASE_STEPS as f32
+        {
+            return Err(ConfigError::new(
+                "blanket",
+                "drop_duration_s + settle_max_s need more than 100000 control steps",
+            ));
         }
-        self.pose.validate().map_err(|e| ConfigError::new("pose", e.to_string()))?;
+        self.pose
+            .validate()
+            .map_err(|e| ConfigError::new("pose", e.to_string()))?;
         let r = &self.rollout;
         positive("rollout.gripper_radius_m", r.gripper_radius_m)?;
         positive("rollout.clip_radius_m", r.clip_radius_m)?;
         positive("rollout.lift_height_m", r.lift_height_m)?;
         positive("rollout.step_length_m", r.step_length_m)?;
         if r.grasp_vertices == 0 || r.grasp_vertices as usize > self.grid.n_x * self.grid.n_y {
-            return Err(ConfigError::new("rollout.grasp_vertices", format!("must be between 1 and the vertex count, got {}", r.grasp_vertices)));
+            return Err(ConfigError::new(
+                "rollout.grasp_vertices",
+                format!(
+                    "must be between 1 and the vertex count, got {}",
+                    r.grasp_vertices
+                ),
+            ));
         }
         if r.hold_steps > MAX_PHASE_STEPS || r.settle_steps > MAX_PHASE_STEPS {
-            return Err(ConfigError::new("rollout", "hold_steps and settle_steps must be at most 100000"));
+            return Err(ConfigError::new(
+                "rollout",
+                "hold_steps and settle_steps must be at most 100000",
+            ));
         }
         if r.lift_height_m / r.step_length_m > MAX_PHASE_STEPS as f32 {
-            return Err(ConfigError::new("rollout.step_length_m", "is so small that the lift needs more than 100000 steps"));
+            return Err(ConfigError::new(
+                "rollout.step_length_m",
+                "is so small that the lift needs more than 100000 steps",
+            ));
         }
         self.reward.validate()
     }

@@ -35,7 +35,12 @@ pub fn covered_points(points: &[Vec3], vertices: &[Vec3], radius_m: f32) -> Vec<
     }
     let r2 = radius_m * radius_m;
     // The grid spans the points' bounding box grown by one cell: a vertex farther out cannot cover any point.
-    let (mut min_x, mut min_y, mut max_x, mut max_y) = (f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY);
+    let (mut min_x, mut min_y, mut max_x, mut max_y) = (
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+    );
     for p in points {
         min_x = min_x.min(p.x);
         min_y = min_y.min(p.y);
@@ -98,7 +103,10 @@ pub fn covered_points(points: &[Vec3], vertices: &[Vec3], radius_m: f32) -> Vec<
 /// The O(|P| |V|) reference answer to [`covered_points`]; used in tests and as the fallback for degenerate input.
 pub fn covered_points_brute_force(points: &[Vec3], vertices: &[Vec3], radius_m: f32) -> Vec<bool> {
     let r2 = radius_m * radius_m;
-    points.iter().map(|p| vertices.iter().any(|v| planar_distance_sq(*p, *v) < r2)).collect()
+    points
+        .iter()
+        .map(|p| vertices.iter().any(|v| planar_distance_sq(*p, *v) < r2))
+        .collect()
 }
 
 #[cfg(test)]
@@ -109,7 +117,13 @@ mod tests {
 
     fn random_cloud(rng: &mut ChaCha8Rng, n: usize, half: f32) -> Vec<Vec3> {
         (0..n)
-            .map(|_| Vec3::new(rng.random_range(-half..half), rng.random_range(-half..half), rng.random_range(0.0..1.0)))
+            .map(|_| {
+                Vec3::new(
+                    rng.random_range(-half..half),
+                    rng.random_range(-half..half),
+                    rng.random_range(0.0..1.0),
+                )
+            })
             .collect()
     }
 
@@ -136,14 +150,23 @@ mod tests {
     #[test]
     fn distance_equal_to_radius_is_not_covered() {
         let p = [Vec3::new(0.0, 0.0, 0.0)];
-        assert_eq!(covered_points(&p, &[Vec3::new(0.5, 0.0, 9.0)], 0.5), vec![false]);
-        assert_eq!(covered_points(&p, &[Vec3::new(0.49, 0.0, -9.0)], 0.5), vec![true]);
+        assert_eq!(
+            covered_points(&p, &[Vec3::new(0.5, 0.0, 9.0)], 0.5),
+            vec![false]
+        );
+        assert_eq!(
+            covered_points(&p, &[Vec3::new(0.49, 0.0, -9.0)], 0.5),
+            vec![true]
+        );
     }
 
     #[test]
     fn height_is_ignored() {
         let p = [Vec3::new(0.1, 0.2, 0.6)];
-        assert_eq!(covered_points(&p, &[Vec3::new(0.1, 0.21, 5.0)], 0.028), vec![true]);
+        assert_eq!(
+            covered_points(&p, &[Vec3::new(0.1, 0.21, 5.0)], 0.028),
+            vec![true]
+        );
     }
 
     #[test]

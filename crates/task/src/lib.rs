@@ -26,8 +26,17 @@ mod scene;
 
 pub use action::{ACTION_COMPONENTS, Action, ActionError};
 pub use bed::Bed;
-pub use config::{BlanketConfig, ConfigError, MAX_BLANKET_VERTICES, MAX_SUBSTEPS, PhysicsConfig, RolloutConfig, TaskConfig};
+pub use config::{
+    BlanketConfig, ConfigError, MAX_BLANKET_VERTICES, MAX_SUBSTEPS, PhysicsConfig, RolloutConfig,
+    TaskConfig,
+};
 pub use observation::{OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 pub use reward::{Counts, Metrics, Normalisation, Reward, RewardConfig};
-pub use rollout::{Outcome, Phase, PhaseSteps, Rollout, StepView, move_schedule, nearest_vertices, rollout, rollout_observed};
-pub use scene::{BlanketPose, PoseMode, STREAM_BLANKET, STREAM_BODY, STREAM_POSE, Scene, SceneError, SceneSpec, rms_speed_m_s};
+pub use rollout::{
+    Outcome, Phase, PhaseSteps, Rollout, StepView, move_schedule, nearest_vertices, rollout,
+    rollout_observed,
+};
+pub use scene::{
+    BlanketPose, PoseMode, STREAM_BLANKET, STREAM_BODY, STREAM_POSE, Scene, SceneError, SceneSpec,
+    rms_speed_m_s,
+};

@@ -89,7 +89,10 @@ impl RewardConfig {
         crate::config::positive("reward.max_pull_m", self.max_pull_m)?;
         for (name, v) in [
             ("reward.uncover_target_weight", self.uncover_target_weight),
-            ("reward.uncover_nontarget_weight", self.uncover_nontarget_weight),
+            (
+                "reward.uncover_nontarget_weight",
+                self.uncover_nontarget_weight,
+            ),
             ("reward.cover_head_weight", self.cover_head_weight),
             ("reward.distance_penalty", self.distance_penalty),
         ] {
@@ -161,7 +164,12 @@ impl Metrics {
 }
 
 /// Counts the scored points from the class of every point and its coverage before and after the action.
-pub fn count(classes: &[PointClass], covered_before: &[bool], covered_after: &[bool], prune: bool) -> Counts {
+pub fn count(
+    classes: &[PointClass],
+    covered_before: &[bool],
+    covered_after: &[bool],
+    prune: bool,
+) -> Counts {
     let mut c = Counts::default();
     for ((class, &before), &after) in classes.iter().zip(covered_before).zip(covered_after) {
         match class {
@@ -192,8 +200,15 @@ pub fn count(classes: &[PointClass], covered_before: &[bool], covered_after: &[b
 
 /// The reward for the counts and the pull length (metres, measured as `config.distance_from` says).
 pub fn reward(counts: &Counts, pull_length_m: f32, config: &RewardConfig) -> Reward {
-    let ratio = |num: u32, den: u32| if den == 0 { 0.0 } else { num as f32 / den as f32 };
-    let uncover_target = config.uncover_target_weight * ratio(counts.target_uncovered, counts.target_total);
+    let ratio = |num: u32, den: u32| {
+        if den == 0 {
+            0.0
+        } else {
+            num as f32 / den as f32
+        }
+    };
+    let uncover_target =
+        config.uncover_target_weight * ratio(counts.target_uncovered, counts.target_total);
     let nontarget_den = match config.normalisation {
         Normalisation::Reference => counts.target_total,
         Normalisation::Paper => counts.nontarget_total,
@@ -204,8 +219,18 @@ pub fn reward(counts: &Counts, pull_length_m: f32, config: &RewardConfig) -> Rew
         -config.uncover_nontarget_weight * ratio(counts.nontarget_uncovered, nontarget_den)
     };
     let cover_head = -config.cover_head_weight * ratio(counts.head_covered, counts.head_total);
-    let distance = if pull_length_m >= config.max_pull_m { -config.distance_penalty } else { 0.0 };
-    Reward { total: uncover_target + uncover_nontarget + cover_head + distance, uncover_target, uncover_nontarget, cover_head, distance }
+    let distance = if pull_length_m >= config.max_pull_m {
+        -config.distance_penalty
+    } else {
+        0.0
+    };
+    Reward {
+        total: uncover_target + uncover_nontarget + cover_head + distance,
+        uncover_target,
+        uncover_nontarget,
+        cover_head,
+        distance,
+    }
 }
 
 /// The lowest reward any rollout of this scene could score: every scored non-target point uncovered, every scored
@@ -245,53 +270,108 @@ mod tests {
             }
         );
         let unpruned = count(&classes, &before, &after, false);
-        assert_eq!((unpruned.nontarget_total, unpruned.nontarget_uncovered, unpruned.head_total, unpruned.head_covered), (3, 2, 2, 2));
+        assert_eq!(
+            (
+                unpruned.nontarget_total,
+                unpruned.nontarget_uncovered,
+                unpruned.head_total,
+                unpruned.head_covered
+            ),
+            (3, 2, 2, 2)
+        );
     }
 
     #[test]
     fn reference_normalisation_divides_nontarget_by_target_count() {
         // reference.md 7.3: code 4 uncovering all 1476 non-target points gives -690.
-        let c = Counts { target_total: 214, target_uncovered: 0, nontarget_total: 1476, nontarget_uncovered: 1476, ..Counts::default() };
+        let c = Counts {
+            target_total: 214,
+            target_uncovered: 0,
+            nontarget_total: 1476,
+            nontarget_uncovered: 1476,
+            ..Counts::default()
+        };
         let r = reward(&c, 0.5, &RewardConfig::default());
         assert!((r.uncover_nontarget - (-100.0 * 1476.0 / 214.0)).abs() < 1e-3);
-        let paper = reward(&c, 0.5, &RewardConfig { normalisation: Normalisation::Paper, ..RewardConfig::default() });
+        let paper = reward(
+            &c,
+            0.5,
+            &RewardConfig {
+                normalisation: Normalisation::Paper,
+                ..RewardConfig::default()
+            },
+        );
         assert!((paper.uncover_nontarget + 100.0).abs() < 1e-4);
     }
 
     #[test]
     fn real_robot_left_arm_example_matches_reported_reward() {
         // reference.md 7.3: recall 1.00, precision 0.24 => 100 - 100 * (1/0.24 - 1) = about -217 (paper: -222).
-        let c = Counts { target_total: 100, target_uncovered: 100, nontarget_total: 1000, nontarget_uncovered: 317, ..Counts::default() };
+        let c = Counts {
+            target_total: 100,
+            target_uncovered: 100,
+            nontarget_total: 1000,
+            nontarget_uncovered: 317,
+            ..Counts::default()
+        };
         let r = reward(&c, 0.3, &RewardConfig::default());
         assert!((r.total - (-217.0)).abs() < 1e-3);
     }
 
     #[test]
     fn distance_penalty_applies_at_and_above_threshold() {
-        let c = Counts { target_total: 10, ..Counts::default() };
+        let c = Counts {
+            target_total: 10,
+            ..Counts::default()
+        };
         assert_eq!(reward(&c, 1.5, &RewardConfig::default()).distance, -150.0);
         assert_eq!(reward(&c, 1.4999, &RewardConfig::default()).distance, 0.0);
     }
 
     #[test]
     fn empty_head_and_nontarget_sets_score_zero() {
-        let c = Counts { target_total: 10, target_uncovered: 5, ..Counts::default() };
+        let c = Counts {
+            target_total: 10,
+            target_uncovered: 5,
+            ..Counts::default()
+        };
         let r = reward(&c, 0.0, &RewardConfig::default());
-        assert_eq!((r.total, r.cover_head, r.uncover_nontarget), (50.0, 0.0, 0.0));
+        assert_eq!(
+            (r.total, r.cover_head, r.uncover_nontarget),
+            (50.0, 0.0, 0.0)
+        );
     }
 
     #[test]
     fn f1_follows_the_paper_formula() {
-        let c = Counts { target_total: 10, target_uncovered: 8, nontarget_total: 50, nontarget_uncovered: 4, ..Counts::default() };
+        let c = Counts {
+            target_total: 10,
+            target_uncovered: 8,
+            nontarget_total: 50,
+            nontarget_uncovered: 4,
+            ..Counts::default()
+        };
         let m = Metrics::from_counts(&c);
         assert_eq!((m.tp, m.fp, m.fn_), (8, 4, 2));
         assert!((m.f1 - 8.0 / (8.0 + 3.0)).abs() < 1e-6);
-        assert_eq!(Metrics::from_counts(&Counts { target_total: 10, ..Counts::default() }).f1, 0.0);
+        assert_eq!(
+            Metrics::from_counts(&Counts {
+                target_total: 10,
+                ..Counts::default()
+            })
+            .f1,
+            0.0
+        );
     }
 
     #[test]
     fn worst_reward_is_a_lower_bound() {
-        let before = Counts { target_total: 214, nontarget_total: 1400, head_total: 80, ..Counts::default() };
+        let before = Counts {
+            target_total: 214,
+            nontarget_total: 1400,
+            head_total: 80,
+            ..Counts::default()
+        };
         let w = worst_reward(&before, &RewardConfig::default());
         assert!((w - (-100.0 * 1400.0 / 214.0 - 200.0 - 150.0)).abs() < 1e-2);
     }

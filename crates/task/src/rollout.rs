@@ -138,12 +138,23 @@ pub fn nearest_vertices(positions: &[Vec3], xy: [f32; 2], k: usize) -> Vec<(u32,
 
 /// Number of move steps and the per-step displacement (reference.md 6, step 8: Python floor division).
 pub fn move_schedule(delta: [f32; 2], step_length_m: f32) -> (u32, [f32; 2]) {
-    let n = delta.iter().map(|d| (d / step_length_m).floor().abs()).fold(0.0f32, f32::max) as u32;
-    if n == 0 { (0, [0.0, 0.0]) } else { (n, [delta[0] / n as f32, delta[1] / n as f32]) }
+    let n = delta
+        .iter()
+        .map(|d| (d / step_length_m).floor().abs())
+        .fold(0.0f32, f32::max) as u32;
+    if n == 0 {
+        (0, [0.0, 0.0])
+    } else {
+        (n, [delta[0] / n as f32, delta[1] / n as f32])
+    }
 }
 
 /// Like [`rollout`], calling `observe` after every control step.
-pub fn rollout_observed(scene: &Scene, action: &Action, mut observe: impl FnMut(&StepView)) -> Rollout {
+pub fn rollout_observed(
+    scene: &Scene,
+    action: &Action,
+    mut observe: impl FnMut(&StepView),
+) -> Rollout {
     let cfg = &scene.config;
     let bed = &cfg.bed;
     let rc = &cfg.rollout;
@@ -166,20 +177,46 @@ pub fn rollout_observed(scene: &Scene, action: &Action, mut observe: impl FnMut(
     let mut step_index = 0u32;
     let mut solver = Solver::new(&scene.mesh);
     // One control step; returns false when the solver diverged.
-    let mut advance = |phase: Phase, target: Option<Vec3>, cloth: &mut ClothState, gripper: &mut Gripper, outcome: &mut Outcome| -> bool {
+    let mut advance = |phase: Phase,
+                       target: Option<Vec3>,
+                       cloth: &mut ClothState,
+                       gripper: &mut Gripper,
+                       outcome: &mut Outcome|
+     -> bool {
         // After the release the gripper opens and no longer touches the blanket. (Keeping the sphere as a
         // collider would eject the vertices it held, which sit inside it, at radius / substep: tens of m/s.)
         let target = target.unwrap_or(gripper.centre);
-        let held = if phase == Phase::Settle { None } else { Some((&mut *gripper, target)) };
-        let result = solver.step(&scene.mesh, cloth, &scene.world, &cfg.cloth, held, dt, substeps);
+        let held = if phase == Phase::Settle {
+            None
+        } else {
+            Some((&mut *gripper, target))
+        };
+        let result = solver.step(
+            &scene.mesh,
+            cloth,
+            &scene.world,
+            &cfg.cloth,
+            held,
+            dt,
+            substeps,
+        );
         let ok = match result {
             Ok(_) => true,
             Err(d) => {
-                *outcome = Outcome::Diverged { step: step_index, phase, reason: d.to_string() };
+                *outcome = Outcome::Diverged {
+                    step: step_index,
+                    phase,
+                    reason: d.to_string(),
+                };
                 false
             }
         };
-        observe(&StepView { phase, step: step_index, cloth: &*cloth, gripper: &*gripper });
+        observe(&StepView {
+            phase,
+            step: step_index,
+            cloth: &*cloth,
+            gripper: &*gripper,
+        });
         step_index += 1;
         ok
     };
@@ -192,20 +229,35 @@ pub fn rollout_observed(scene: &Scene, action: &Action, mut observe: impl FnMut(
             k += 1;
             let target = Vec3::new(first.x, first.y, first.z + k as f32 * rc.step_length_m);
             steps.lift += 1;
-            if !advance(Phase::Lift, Some(target), &mut cloth, &mut gripper, &mut outcome) {
+            if !advance(
+                Phase::Lift,
+                Some(target),
+                &mut cloth,
+                &mut gripper,
+                &mut outcome,
+            ) {
                 break 'schedule;
             }
         }
         // Move in a straight line at constant height.
         let start = gripper.centre;
-        let delta = [release_m[0] - grasped_vertex_m[0], release_m[1] - grasped_vertex_m[1]];
+        let delta = [
+            release_m[0] - grasped_vertex_m[0],
+            release_m[1] - grasped_vertex_m[1],
+        ];
         let (n_move, _) = move_schedule(delta, rc.step_length_m);
         for m in 1..=n_move {
             // Position from the start rather than accumulated increments, so no drift.
             let f = m as f32 / n_move as f32;
             let target = Vec3::new(start.x + delta[0] * f, start.y + delta[1] * f, start.z);
             steps.r#move += 1;
-            if !advance(Phase::Move, Some(target), &mut cloth, &mut gripper, &mut outcome) {
+            if !advance(
+                Phase::Move,
+                Some(target),
+                &mut cloth,
+                &mut gripper,
+                &mut outcome,
+            ) {
                 break 'schedule;
             }
         }
@@ -228,10 +280,15 @@ pub fn rollout_observed(scene: &Scene, action: &Action, mut observe: impl FnMut(
         reward::DistanceFrom::GraspedVertex => grasped_vertex_m,
         reward::DistanceFrom::CommandedGrasp => grasp_m,
     };
-    let pull_length_m = ((release_m[0] - pull_from[0]).powi(2) + (release_m[1] - pull_from[1]).powi(2)).sqrt();
+    let pull_length_m =
+        ((release_m[0] - pull_from[0]).powi(2) + (release_m[1] - pull_from[1]).powi(2)).sqrt();
     let (covered, counts, reward) = match outcome {
         Outcome::Completed => {
-            let covered = coverage::covered_points(&scene.points.positions, &cloth.positions, cfg.reward.cover_radius_m);
+            let covered = coverage::covered_points(
+                &scene.points.positions,
+                &cloth.positions,
+                cfg.reward.cover_radius_m,
+            );
             let counts = reward::count(&scene.classes, &scene.covered, &covered, cfg.reward.prune);
             let r = reward::reward(&counts, pull_length_m, &cfg.reward);
             (covered, counts, r)
@@ -273,7 +330,13 @@ mod tests {
 
     #[test]
     fn nearest_vertices_are_sorted_and_ties_go_to_the_lower_index() {
-        let p = [Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, 0.0, 3.0), Vec3::new(-1.0, 0.0, 0.0)];
+        let p = [
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.5, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 3.0),
+            Vec3::new(-1.0, 0.0, 0.0),
+        ];
         let n = nearest_vertices(&p, [0.0, 0.0], 4);
         let idx: Vec<u32> = n.iter().map(|&(i, _)| i).collect();
         assert_eq!(idx, vec![3, 2, 0, 1]);

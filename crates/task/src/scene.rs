@@ -47,7 +47,12 @@ pub struct SceneSpec {
 impl SceneSpec {
     /// A random-pose scene with the default blanket and body.
     pub fn new(target: Target) -> SceneSpec {
-        SceneSpec { target, pose: PoseMode::Random, vary_blanket: false, vary_body: false }
+        SceneSpec {
+            target,
+            pose: PoseMode::Random,
+            vary_blanket: false,
+            vary_body: false,
+        }
     }
 }
 
@@ -116,7 +121,11 @@ pub struct Scene {
 
 /// Root-mean-square vertex speed, m/s.
 pub fn rms_speed_m_s(cloth: &ClothState) -> f32 {
-    let sum: f64 = cloth.velocities.iter().map(|v| v.length_squared() as f64).sum();
+    let sum: f64 = cloth
+        .velocities
+        .iter()
+        .map(|v| v.length_squared() as f64)
+        .sum();
     (sum / cloth.velocities.len().max(1) as f64).sqrt() as f32
 }
 
@@ -133,10 +142,18 @@ impl Scene {
             PoseMode::Nominal => Pose::nominal(&config.pose),
             PoseMode::Random => Pose::sample(&config.pose, &mut stream(STREAM_POSE)),
         };
-        let shape = if spec.vary_body { BodyShape::sample(&mut stream(STREAM_BODY)) } else { BodyShape::default() };
+        let shape = if spec.vary_body {
+            BodyShape::sample(&mut stream(STREAM_BODY))
+        } else {
+            BodyShape::default()
+        };
         let body = Body::settle(&shape, &pose, &config.pose);
         let points = body.points();
-        let classes: Vec<PointClass> = points.parts.iter().map(|&p| spec.target.classify(p)).collect();
+        let classes: Vec<PointClass> = points
+            .parts
+            .iter()
+            .map(|&p| spec.target.classify(p))
+            .collect();
 
         let blanket_pose = if spec.vary_blanket {
             // reference.md 5.4: drawn in the order y, x, yaw.
@@ -146,18 +163,34 @@ impl Scene {
             let dx = draw(&mut rng, b.noise_x_m);
             let yaw_deg = draw(&mut rng, b.noise_yaw_deg);
             BlanketPose {
-                centre_m: [b.centre_xy_m[0] + dx, b.centre_xy_m[1] + dy, b.drop_height_m],
+                centre_m: [
+                    b.centre_xy_m[0] + dx,
+                    b.centre_xy_m[1] + dy,
+                    b.drop_height_m,
+                ],
                 yaw_rad: yaw_deg.to_radians(),
             }
         } else {
             let b = &config.blanket;
-            BlanketPose { centre_m: [b.centre_xy_m[0], b.centre_xy_m[1], b.drop_height_m], yaw_rad: 0.0 }
+            BlanketPose {
+                centre_m: [b.centre_xy_m[0], b.centre_xy_m[1], b.drop_height_m],
+                yaw_rad: 0.0,
+            }
         };
 
-        let mesh = ClothMesh::grid(&config.grid, &config.cloth).map_err(|e| SceneError::Mesh(e.to_string()))?;
+        let mesh = ClothMesh::grid(&config.grid, &config.cloth)
+            .map_err(|e| SceneError::Mesh(e.to_string()))?;
         let capsules = body.capsules().iter().map(|(_, c)| *c).collect();
-        let world = CollisionWorld::new(capsules, vec![config.bed.mattress()], Some(config.bed.floor_z_m()));
-        let mut cloth = ClothState::placed(&mesh, Vec3::from(blanket_pose.centre_m), blanket_pose.yaw_rad);
+        let world = CollisionWorld::new(
+            capsules,
+            vec![config.bed.mattress()],
+            Some(config.bed.floor_z_m()),
+        );
+        let mut cloth = ClothState::placed(
+            &mesh,
+            Vec3::from(blanket_pose.centre_m),
+            blanket_pose.yaw_rad,
+        );
         let dt = config.physics.control_step_s;
         let drop_steps = (config.blanket.drop_duration_s / dt).round() as u32;
         let settle_steps = (config.blanket.settle_max_s / dt).round() as u32;
@@ -168,11 +201,26 @@ impl Scene {
                 break;
             }
             solver
-                .step(&mesh, &mut cloth, &world, &config.cloth, None, dt, config.physics.substeps)
-                .map_err(|d| SceneError::DropDiverged { step: steps, reason: d.to_string() })?;
+                .step(
+                    &mesh,
+                    &mut cloth,
+                    &world,
+                    &config.cloth,
+                    None,
+                    dt,
+                    config.physics.substeps,
+                )
+                .map_err(|d| SceneError::DropDiverged {
+                    step: steps,
+                    reason: d.to_string(),
+                })?;
             steps += 1;
         }
-        let covered = coverage::covered_points(&points.positions, &cloth.positions, config.reward.cover_radius_m);
+        let covered = coverage::covered_points(
+            &points.positions,
+            &cloth.positions,
+            config.reward.cover_radius_m,
+        );
         let counts = reward::count(&classes, &covered, &covered, config.reward.prune);
         let observation = Observation::of(&body);
         Ok(Scene {
@@ -221,5 +269,9 @@ impl Scene {
 
 /// Uniform draw in `[lo, hi]` (a degenerate range gives `lo`).
 fn draw(rng: &mut ChaCha8Rng, r: [f32; 2]) -> f32 {
-    if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
+    if r[1] > r[0] {
+        rng.random_range(r[0]..r[1])
+    } else {
+        r[0]
+    }
 }

@@ -48,11 +48,17 @@ pub struct SimArgs {
     /// Write a before/after picture of the rollout to this PNG file.
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
+    /// Write a 3-D replay of the rollout (30 frames per simulated second) to this MCAP file for Foxglove.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
 }
 
 /// Runs `bedding sim`.
 pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<ExitCode> {
-    let action: Action = args.action.parse().map_err(|e| anyhow::anyhow!("--action: {e}"))?;
+    let action: Action = args
+        .action
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--action: {e}"))?;
     if let Some(t) = &args.target {
         config.target = super::parse_target(t)?;
     }
@@ -62,6 +68,9 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     config.validate()?;
     if let Some(path) = &args.png {
         // Fail before simulating, not after.
+        crate::io::check_parent_dir(path)?;
+    }
+    if let Some(path) = &args.mcap {
         crate::io::check_parent_dir(path)?;
     }
     let spec = SceneSpec {
@@ -77,17 +86,40 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     let scene = Scene::build(&config.task(), spec, config.seed)?;
     let scene_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t1 = Instant::now();
-    let result = rollout(&scene, &action);
+    // With --mcap the recorder runs the (identical) rollout and records it; rollout_ms then includes the recording.
+    let (result, replay) = match &args.mcap {
+        Some(_) => {
+            let (r, replay) = crate::replay::record_rollout(&scene, &action)?;
+            (r, Some(replay))
+        }
+        None => (rollout(&scene, &action), None),
+    };
     let rollout_ms = t1.elapsed().as_secs_f64() * 1e3;
+    if let (Some(path), Some(replay)) = (&args.mcap, &replay) {
+        crate::io::write_atomic(path, &replay.mcap)?;
+    }
 
     if let Some(path) = &args.png {
         let png = picture(&scene, &result).context("rendering the picture")?;
         crate::io::write_atomic(path, &png)?;
     }
     if json_output {
-        println!("{}", report_json(&scene, &result, scene_ms, rollout_ms));
+        let mut report = report_json(&scene, &result, scene_ms, rollout_ms);
+        if let Some(replay) = &replay {
+            report["replay"] = json!({ "frames": replay.frames, "bytes": replay.mcap.len(), "duration_s": replay.duration_s });
+        }
+        println!("{report}");
     } else {
         print!("{}", report_text(&scene, &result, scene_ms, rollout_ms));
+        if let (Some(path), Some(replay)) = (&args.mcap, &replay) {
+            println!(
+                "  replay   {} frames over {:.2} s, {:.1} MB -> {}",
+                replay.frames,
+                replay.duration_s,
+                replay.mcap.len() as f64 / 1e6,
+                path.display()
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -95,14 +127,24 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
 fn outcome_json(outcome: &Outcome) -> (String, serde_json::Value) {
     match outcome {
         Outcome::Completed => ("completed".into(), serde_json::Value::Null),
-        Outcome::Diverged { step, phase, reason } => {
-            ("diverged".into(), json!({ "step": step, "phase": phase, "reason": reason }))
-        }
+        Outcome::Diverged {
+            step,
+            phase,
+            reason,
+        } => (
+            "diverged".into(),
+            json!({ "step": step, "phase": phase, "reason": reason }),
+        ),
     }
 }
 
 /// The JSON report: one object (field list in the README).
-pub fn report_json(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -> serde_json::Value {
+pub fn report_json(
+    scene: &Scene,
+    r: &Rollout,
+    scene_ms: f64,
+    rollout_ms: f64,
+) -> serde_json::Value {
     let (outcome, diverged) = outcome_json(&r.outcome);
     let c = &r.counts;
     json!({
@@ -155,13 +197,22 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         PoseMode::Nominal => "nominal pose",
         PoseMode::Random => "random pose",
     };
-    let pull = ((r.release_m[0] - r.grasped_vertex_m[0]).powi(2) + (r.release_m[1] - r.grasped_vertex_m[1]).powi(2)).sqrt();
+    let pull = ((r.release_m[0] - r.grasped_vertex_m[0]).powi(2)
+        + (r.release_m[1] - r.grasped_vertex_m[1]).powi(2))
+    .sqrt();
     let outcome = match &r.outcome {
         Outcome::Completed => "completed".to_string(),
-        Outcome::Diverged { step, phase, reason } => format!("DIVERGED at step {step} ({phase:?}): {reason}"),
+        Outcome::Diverged {
+            step,
+            phase,
+            reason,
+        } => format!("DIVERGED at step {step} ({phase:?}): {reason}"),
     };
     let mut s = String::new();
-    s += &format!("target {}   seed {} ({pose})   action {}\n", scene.spec.target, scene.seed, r.action);
+    s += &format!(
+        "target {}   seed {} ({pose})   action {}\n",
+        scene.spec.target, scene.seed, r.action
+    );
     s += &format!(
         "  grasp    ({:+.3}, {:+.3}) m -> vertex ({:+.3}, {:+.3}) m, {:.1} cm away{}\n",
         r.grasp_m[0],
@@ -169,12 +220,23 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         r.grasped_vertex_m[0],
         r.grasped_vertex_m[1],
         r.nearest_vertex_m * 100.0,
-        if r.clipped { "  [clipped: no vertex within 2.8 cm]" } else { "" }
+        if r.clipped {
+            "  [clipped: no vertex within 2.8 cm]"
+        } else {
+            ""
+        }
     );
-    s += &format!("  release  ({:+.3}, {:+.3}) m, pull {:.2} m\n", r.release_m[0], r.release_m[1], pull);
+    s += &format!(
+        "  release  ({:+.3}, {:+.3}) m, pull {:.2} m\n",
+        r.release_m[0], r.release_m[1], pull
+    );
     s += &format!(
         "  reward   {:.1} = target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1}\n",
-        r.reward.total, r.reward.uncover_target, r.reward.uncover_nontarget, r.reward.cover_head, r.reward.distance
+        r.reward.total,
+        r.reward.uncover_target,
+        r.reward.uncover_nontarget,
+        r.reward.cover_head,
+        r.reward.distance
     );
     s += &format!(
         "  points   target {}/{} uncovered; non-target {}/{} uncovered ({} pruned); head {}/{} covered ({} pruned)\n",
@@ -187,7 +249,10 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         c.head_total,
         c.head_pruned
     );
-    s += &format!("  F1       {:.3} (TP {}, FP {}, FN {})   outcome {outcome}\n", m.f1, m.tp, m.fp, m.fn_);
+    s += &format!(
+        "  F1       {:.3} (TP {}, FP {}, FN {})   outcome {outcome}\n",
+        m.f1, m.tp, m.fp, m.fn_
+    );
     s += &format!(
         "  steps    lift {}, move {}, hold {}, settle {} (x {} substeps)   time: scene {:.0} ms, rollout {:.0} ms\n",
         r.steps.lift,
@@ -222,9 +287,24 @@ pub fn picture(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
         .iter()
         .map(|(_, c)| (c.segment.a.to_array(), c.segment.b.to_array(), c.radius))
         .collect();
-    let points: Vec<[f32; 3]> = scene.points.positions.iter().map(|p| p.to_array()).collect();
-    let states_before: Vec<PointState> = scene.classes.iter().zip(&scene.covered).map(|(&c, &v)| point_state(c, v)).collect();
-    let states_after: Vec<PointState> = scene.classes.iter().zip(&r.covered).map(|(&c, &v)| point_state(c, v)).collect();
+    let points: Vec<[f32; 3]> = scene
+        .points
+        .positions
+        .iter()
+        .map(|p| p.to_array())
+        .collect();
+    let states_before: Vec<PointState> = scene
+        .classes
+        .iter()
+        .zip(&scene.covered)
+        .map(|(&c, &v)| point_state(c, v))
+        .collect();
+    let states_after: Vec<PointState> = scene
+        .classes
+        .iter()
+        .zip(&r.covered)
+        .map(|(&c, &v)| point_state(c, v))
+        .collect();
     let bed = &scene.config.bed;
     let picture = RolloutPicture {
         bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
@@ -238,7 +318,10 @@ pub fn picture(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
         states_after: &states_after,
         grasp_m: r.grasped_vertex_m,
         release_m: r.release_m,
-        title: format!("target: {}   seed {}   action {}", scene.spec.target, scene.seed, r.action),
+        title: format!(
+            "target: {}   seed {}   action {}",
+            scene.spec.target, scene.seed, r.action
+        ),
         caption: format!(
             "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
             r.reward.total,
@@ -247,7 +330,11 @@ pub fn picture(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
             r.reward.cover_head,
             r.reward.distance,
             r.metrics.f1,
-            if matches!(r.outcome, Outcome::Completed) { "" } else { "   DIVERGED" }
+            if matches!(r.outcome, Outcome::Completed) {
+                ""
+            } else {
+                "   DIVERGED"
+            }
         ),
     };
     render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))
