@@ -1,19 +1,18 @@
 //! Task-level convergence (physics.md section 6 item 9): over 40 fixed random actions, the covered-point counts at
-//! N and 2N substeps differ by no more than the chaos floor, measured by jittering the dropped blanket by 1 mm at N.
+//! N and 2N substeps (drop and rollout both simulated at that substep count, from the same pre-drop state) differ by
+//! no more than the chaos floor: the same comparison at N substeps between the exact start and a start whose every
+//! vertex was moved 1 mm in a random direction before the drop.
 
-use bedding_tests::{random_actions, scene};
+use bedding_tests::random_actions;
 use human::Target;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use task::{Scene, rollout};
+use task::{Scene, SceneSpec, TaskConfig, rollout};
 
-fn covered_count(scene: &Scene, action: &task::Action) -> f32 {
-    rollout(scene, action)
-        .covered
-        .iter()
-        .filter(|&&c| c)
-        .count() as f32
+fn covered_counts(scene: &Scene, actions: &[task::Action]) -> Vec<f32> {
+    actions
+        .par_iter()
+        .map(|a| rollout(scene, a).covered.iter().filter(|&&c| c).count() as f32)
+        .collect()
 }
 
 fn mean_abs_diff(a: &[f32], b: &[f32]) -> f32 {
@@ -22,29 +21,23 @@ fn mean_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn covered_counts_converge_with_substeps_within_the_chaos_floor() {
-    let base = scene(Target::LowerLegs, 21);
-    let n = base.config.physics.substeps;
-    let mut fine = base.clone();
-    fine.config.physics.substeps = 2 * n;
-    let mut jittered = base.clone();
-    let mut rng = ChaCha8Rng::seed_from_u64(77);
-    for p in &mut jittered.cloth.positions {
-        // 1 mm in a random direction in the bed plane; the rollout re-projects contacts on its first substep.
-        let angle: f32 = rng.random_range(0.0..std::f32::consts::TAU);
-        p.x += 0.001 * angle.cos();
-        p.y += 0.001 * angle.sin();
-    }
+    let defaults = TaskConfig::default();
+    let n = defaults.physics.substeps;
+    let build = |substeps: u32, jitter_m: f32| {
+        let mut config = defaults.clone();
+        config.physics.substeps = substeps;
+        config.blanket.drop_jitter_m = jitter_m;
+        Scene::build(&config, SceneSpec::new(Target::LowerLegs), 21).expect("scene builds")
+    };
     let actions = random_actions(40, 2024);
-    let counts =
-        |s: &Scene| -> Vec<f32> { actions.par_iter().map(|a| covered_count(s, a)).collect() };
-    let at_n = counts(&base);
-    let at_2n = counts(&fine);
-    let at_n_jitter = counts(&jittered);
-    let total = base.points.len() as f32;
+    let at_n = covered_counts(&build(n, 0.0), &actions);
+    let at_2n = covered_counts(&build(2 * n, 0.0), &actions);
+    let at_n_jitter = covered_counts(&build(n, 0.001), &actions);
+    let total = 1775.0;
     let substep_diff = mean_abs_diff(&at_n, &at_2n);
     let chaos_floor = mean_abs_diff(&at_n, &at_n_jitter);
     println!(
-        "N = {n}: mean |covered(N) - covered(2N)| = {substep_diff:.1} points ({:.2} %), chaos floor (1 mm jitter) = {chaos_floor:.1} points ({:.2} %)",
+        "N = {n}: mean |covered(N) - covered(2N)| = {substep_diff:.1} points ({:.2} % of 1775); chaos floor (1 mm pre-drop jitter) = {chaos_floor:.1} points ({:.2} %)",
         100.0 * substep_diff / total,
         100.0 * chaos_floor / total
     );

@@ -4,7 +4,12 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+use crate::commands::act::ActArgs;
+use crate::commands::collect::CollectArgs;
+use crate::commands::eval::EvalArgs;
+use crate::commands::merge::MergeArgs;
 use crate::commands::sim::SimArgs;
+use crate::commands::train::TrainArgs;
 
 /// bedding: simulate and learn robotic blanket uncovering (a re-implementation of "Bodies Uncovered", RA-L 2022).
 #[derive(Debug, Parser)]
@@ -34,4 +39,14 @@ pub enum Command {
     Sim(SimArgs),
     /// Print the default configuration as TOML.
     Config,
+    /// Collect CMA-ES rollouts over random poses (the paper's self-supervised data), crash-safe and resumable.
+    Collect(CollectArgs),
+    /// Join the shard files of one collection plan in pose order.
+    Merge(MergeArgs),
+    /// Train the supervised policy (12-32-32-4 MLP) on a collection file; writes a .safetensors model.
+    Train(TrainArgs),
+    /// Evaluate a model (or the random floor or the CMA-ES oracle) over seeded poses.
+    Eval(EvalArgs),
+    /// A model's grasp and release points in metres for one observed pose (for a real robot).
+    Act(ActArgs),
 }

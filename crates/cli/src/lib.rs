@@ -8,8 +8,10 @@
 mod args;
 mod commands;
 pub mod config;
+mod datafile;
 pub mod io;
 pub mod render;
+pub mod replay;
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -31,10 +33,23 @@ pub fn run(argv: impl IntoIterator<Item = OsString>) -> Result<ExitCode> {
                     Ok(ExitCode::SUCCESS)
                 }
                 _ => {
-                    // One line: clap's first line names the problem.
+                    // One line: clap's first line names the problem; when it ends in a colon (missing
+                    // arguments), the indented lines after it name them.
                     let text = e.to_string();
-                    let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
-                    Err(anyhow::anyhow!("{first} (see bedding --help)"))
+                    let mut lines = text.lines();
+                    let mut message = lines
+                        .next()
+                        .unwrap_or("invalid arguments")
+                        .trim_start_matches("error: ")
+                        .to_string();
+                    if message.ends_with(':') {
+                        let names: Vec<&str> = lines
+                            .take_while(|l| l.starts_with(' '))
+                            .map(str::trim)
+                            .collect();
+                        message = format!("{} {}", message, names.join(", "));
+                    }
+                    Err(anyhow::anyhow!("{message} (see bedding --help)"))
                 }
             };
         }

@@ -9,6 +9,8 @@ use human::Target;
 use serde::{Deserialize, Serialize};
 use task::{Counts, Reward, Rollout};
 
+use crate::collect::{Limit, Plan, Shard};
+
 /// The `format` field of every collection header.
 pub const COLLECT_FORMAT: &str = "bedding-collect";
 /// Version of the record layout; bump it when a field changes meaning.
@@ -28,8 +30,9 @@ pub struct Header {
     pub target: Target,
     /// Master seed of the collection plan (pose k uses `pose_seed(seed, k)`).
     pub seed: u64,
-    /// Total rollout budget of the whole plan (all shards).
-    pub rollouts: u64,
+    /// What ends the plan: `{"rollouts": B}` (the first ⌊B/λ⌋ generations in pose order) or `{"poses": P}`
+    /// (poses 0..P, each to its own stop); see [`crate::collect`].
+    pub limit: Limit,
     /// This file's shard index K (0-based) and shard count N: it holds poses K, K+N, K+2N, ...
     pub shard: [u32; 2],
     /// The blanket drop pose is randomised.
@@ -40,6 +43,47 @@ pub struct Header {
     pub config_hash: String,
     /// The full configuration (the `cli::config::Config` TOML tree as JSON).
     pub config: serde_json::Value,
+}
+
+impl Header {
+    /// The plan this file belongs to.
+    pub fn plan(&self) -> Plan {
+        Plan {
+            seed: self.seed,
+            limit: self.limit,
+            shard: Shard {
+                index: self.shard[0],
+                count: self.shard[1],
+            },
+        }
+    }
+
+    /// The first field in which two headers differ (`None` when they describe the same file of the same plan).
+    /// `config` itself is compared through `config_hash`.
+    pub fn first_difference(&self, other: &Header) -> Option<&'static str> {
+        let fields: [(&'static str, bool); 10] = [
+            ("format", self.format == other.format),
+            (
+                "format_version",
+                self.format_version == other.format_version,
+            ),
+            (
+                "bedding_version",
+                self.bedding_version == other.bedding_version,
+            ),
+            ("target", self.target == other.target),
+            ("seed", self.seed == other.seed),
+            ("limit", self.limit == other.limit),
+            ("shard", self.shard == other.shard),
+            ("vary_blanket", self.vary_blanket == other.vary_blanket),
+            ("vary_body", self.vary_body == other.vary_body),
+            ("config_hash", self.config_hash == other.config_hash),
+        ];
+        fields
+            .into_iter()
+            .find(|(_, same)| !same)
+            .map(|(name, _)| name)
+    }
 }
 
 /// One rollout of the collection.
@@ -77,7 +121,15 @@ pub struct RolloutRecord {
 
 impl RolloutRecord {
     /// The record of a finished rollout.
-    pub fn new(pose: u64, pose_seed: u64, generation: u32, candidate: u32, evaluation: u32, observation: [f32; 12], r: &Rollout) -> RolloutRecord {
+    pub fn new(
+        pose: u64,
+        pose_seed: u64,
+        generation: u32,
+        candidate: u32,
+        evaluation: u32,
+        observation: [f32; 12],
+        r: &Rollout,
+    ) -> RolloutRecord {
         let (outcome, diverged_step) = match &r.outcome {
             task::Outcome::Completed => ("completed".to_string(), None),
             task::Outcome::Diverged { step, .. } => ("diverged".to_string(), Some(*step)),
@@ -103,7 +155,9 @@ impl RolloutRecord {
 /// The scene seed of pose `k` of a plan with master seed `seed` (SplitMix64 of both, so neighbouring poses and
 /// neighbouring master seeds give unrelated scenes).
 pub fn pose_seed(seed: u64, k: u64) -> u64 {
-    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0xD1B5_4A32_D192_ED03);
+    let mut z = seed
+        ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0xD1B5_4A32_D192_ED03);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)

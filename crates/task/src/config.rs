@@ -104,6 +104,9 @@ pub struct BlanketConfig {
     /// At most this much extra simulated time for that settling, seconds (default: 2.0; 0 = the reference's fixed
     /// 1 s drop).
     pub settle_max_s: f32,
+    /// Sensitivity analysis: move every vertex of the flat blanket by this distance in a random direction before
+    /// the drop (seeded), metres (default: 0). The convergence test uses 1 mm to measure the chaos floor.
+    pub drop_jitter_m: f32,
     /// Range of the x offset drawn with `--vary-blanket`, metres (default: [-0.02, 0.02]).
     pub noise_x_m: [f32; 2],
     /// Range of the y offset drawn with `--vary-blanket`, metres (default: [-0.25, 0.05]).
@@ -122,6 +125,7 @@ impl Default for BlanketConfig {
             // rollout of a pose starts from this state, so let it come to rest first (physics.md 3.3, damping).
             settled_rms_speed_m_s: 0.01,
             settle_max_s: 2.0,
+            drop_jitter_m: 0.0,
             noise_x_m: [-0.02, 0.02],
             noise_y_m: [-0.25, 0.05],
             noise_yaw_deg: [-45.0, 45.0],
@@ -235,6 +239,7 @@ impl TaskConfig {
         positive("blanket.drop_duration_s", b.drop_duration_s)?;
         positive("blanket.settled_rms_speed_m_s", b.settled_rms_speed_m_s)?;
         non_negative("blanket.settle_max_s", b.settle_max_s)?;
+        non_negative("blanket.drop_jitter_m", b.drop_jitter_m)?;
         if !b.centre_xy_m.iter().all(|v| v.is_finite()) {
             return Err(ConfigError::new("blanket.centre_xy_m", "must be finite"));
         }

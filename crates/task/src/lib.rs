@@ -37,6 +37,6 @@ pub use rollout::{
     rollout_observed,
 };
 pub use scene::{
-    BlanketPose, PoseMode, STREAM_BLANKET, STREAM_BODY, STREAM_POSE, Scene, SceneError, SceneSpec,
-    rms_speed_m_s,
+    BlanketPose, PoseMode, STREAM_BLANKET, STREAM_BODY, STREAM_DROP_JITTER, STREAM_POSE, Scene,
+    SceneError, SceneSpec, rms_speed_m_s,
 };

@@ -20,6 +20,8 @@ pub const STREAM_POSE: u64 = 1;
 pub const STREAM_BODY: u64 = 2;
 /// ChaCha stream of the blanket pose.
 pub const STREAM_BLANKET: u64 = 3;
+/// ChaCha stream of the pre-drop jitter (`blanket.drop_jitter_m`).
+pub const STREAM_DROP_JITTER: u64 = 4;
 
 /// How the human pose is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -191,6 +193,12 @@ impl Scene {
             Vec3::from(blanket_pose.centre_m),
             blanket_pose.yaw_rad,
         );
+        if config.blanket.drop_jitter_m > 0.0 {
+            let mut rng = stream(STREAM_DROP_JITTER);
+            for p in &mut cloth.positions {
+                *p += config.blanket.drop_jitter_m * random_unit_vector(&mut rng);
+            }
+        }
         let dt = config.physics.control_step_s;
         let drop_steps = (config.blanket.drop_duration_s / dt).round() as u32;
         let settle_steps = (config.blanket.settle_max_s / dt).round() as u32;
@@ -264,6 +272,21 @@ impl Scene {
             }
         }
         u as f32 / n.max(1) as f32
+    }
+}
+
+/// A direction drawn uniformly on the unit sphere (rejection sampling in the unit ball).
+fn random_unit_vector(rng: &mut ChaCha8Rng) -> Vec3 {
+    loop {
+        let v = Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let l2 = v.length_squared();
+        if l2 > 1e-6 && l2 <= 1.0 {
+            return v / l2.sqrt();
+        }
     }
 }
 

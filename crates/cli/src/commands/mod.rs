@@ -1,6 +1,11 @@
 //! One module per subcommand.
 
+pub mod act;
+pub mod collect;
+pub mod eval;
+pub mod merge;
 pub mod sim;
+pub mod train;
 
 use std::process::ExitCode;
 
@@ -23,10 +28,17 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
             anyhow::bail!("--threads must be at least 1");
         }
         // Ignore the error of a second initialisation (tests call run() repeatedly in one process).
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global();
     }
     match args.command {
         Command::Sim(sim) => sim::run(config, &sim, args.json),
+        Command::Collect(c) => collect::run(config, &c, args.json),
+        Command::Merge(m) => merge::run(&m, args.json),
+        Command::Train(t) => train::run(config, &t, args.json),
+        Command::Eval(e) => eval::run(config, &e, args.json),
+        Command::Act(a) => act::run(config, &a, args.json),
         Command::Config => {
             print!("{}", Config::default_toml());
             Ok(ExitCode::SUCCESS)
@@ -36,5 +48,6 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
 
 /// Parses a target name, alias or code, with a one-line error listing the valid names.
 pub(crate) fn parse_target(text: &str) -> Result<human::Target> {
-    text.parse::<human::Target>().map_err(|e| anyhow::anyhow!("--target: {e}"))
+    text.parse::<human::Target>()
+        .map_err(|e| anyhow::anyhow!("--target: {e}"))
 }

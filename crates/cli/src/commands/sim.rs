@@ -106,7 +106,12 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     if json_output {
         let mut report = report_json(&scene, &result, scene_ms, rollout_ms);
         if let Some(replay) = &replay {
-            report["replay"] = json!({ "frames": replay.frames, "bytes": replay.mcap.len(), "duration_s": replay.duration_s });
+            report["replay"] = json!({
+                "frames": replay.frames,
+                "body_point_updates": replay.body_point_updates,
+                "bytes": replay.mcap.len(),
+                "duration_s": replay.duration_s,
+            });
         }
         println!("{report}");
     } else {

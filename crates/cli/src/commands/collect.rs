@@ -1,0 +1,235 @@
+//! `bedding collect`: the paper's self-supervised CMA-ES data collection into a crash-safe JSON Lines file.
+//!
+//! The protocol, the budget rule and the shard rule are documented in `policy::collect`; in short:
+//! `--rollouts B` collects the first ⌊B/λ⌋ generations in pose order (the last pose may be cut at a generation
+//! boundary); `--poses P` collects poses 0..P, each to its own stop, and is the only plan that can be sharded
+//! (`--shard K/N` takes poses K, K+N, ...; `bedding merge` of all N shards equals the unsharded file).
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use policy::collect::{CollectFailure, Limit, Plan, Shard, collect};
+use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, fnv1a_hex};
+use serde_json::json;
+use task::{PoseMode, SceneSpec};
+
+use crate::config::Config;
+use crate::datafile::CollectFile;
+
+/// Flags of `bedding collect`.
+#[derive(Debug, clap::Args)]
+pub struct CollectArgs {
+    /// Target body part (name, alias or code 0-15; default: the config's `target`).
+    #[arg(long)]
+    pub target: Option<String>,
+    /// Rollout budget B: the first floor(B / population) generations in pose order (default: 5000).
+    #[arg(long, conflicts_with = "poses")]
+    pub rollouts: Option<u64>,
+    /// Collect poses 0..P instead, each to its own stop (the plan that `--shard` splits exactly).
+    #[arg(long)]
+    pub poses: Option<u64>,
+    /// Output file (default: collect-<target>-seed<S>.jsonl, or ...-shard<K>of<N>.jsonl).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted file of the same plan (a missing file starts afresh).
+    #[arg(long)]
+    pub resume: bool,
+    /// Randomise the blanket's drop pose.
+    #[arg(long)]
+    pub vary_blanket: bool,
+    /// Randomise the body shape.
+    #[arg(long)]
+    pub vary_body: bool,
+    /// Collect shard K of N (0-based): poses K, K+N, K+2N, ...; needs --poses.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Parses `K/N` with 0 <= K < N.
+fn parse_shard(text: &str) -> Result<Shard> {
+    let parse = || -> Option<Shard> {
+        let (k, n) = text.split_once('/')?;
+        Some(Shard {
+            index: k.trim().parse().ok()?,
+            count: n.trim().parse().ok()?,
+        })
+    };
+    match parse() {
+        Some(s) if s.count >= 1 && s.index < s.count => Ok(s),
+        _ => bail!("--shard: expected K/N with 0 <= K < N, got {text:?}"),
+    }
+}
+
+/// Runs `bedding collect`.
+pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<ExitCode> {
+    if let Some(t) = &args.target {
+        config.target = super::parse_target(t)?;
+    }
+    config.validate()?;
+    config.collect.validate()?;
+    let shard = match &args.shard {
+        Some(s) => parse_shard(s)?,
+        None => Shard::WHOLE,
+    };
+    let limit = match (args.poses, args.rollouts) {
+        (Some(p), _) => Limit::Poses(p),
+        (None, Some(b)) => Limit::Rollouts(b),
+        (None, None) if shard.count > 1 => {
+            bail!("--shard needs --poses P: a rollout budget cannot be split exactly")
+        }
+        (None, None) => Limit::Rollouts(5000),
+    };
+    let plan = Plan {
+        seed: config.seed,
+        limit,
+        shard,
+    };
+    plan.validate(&config.collect)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+
+    let config_json = serde_json::to_value(&config)?;
+    let header = Header {
+        format: COLLECT_FORMAT.into(),
+        format_version: COLLECT_FORMAT_VERSION,
+        bedding_version: env!("CARGO_PKG_VERSION").into(),
+        target: config.target,
+        seed: config.seed,
+        limit,
+        shard: [shard.index, shard.count],
+        vary_blanket: args.vary_blanket,
+        vary_body: args.vary_body,
+        config_hash: fnv1a_hex(serde_json::to_string(&config_json)?.as_bytes()),
+        config: config_json,
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        let shard_part = if shard.count > 1 {
+            format!("-shard{}of{}", shard.index, shard.count)
+        } else {
+            String::new()
+        };
+        PathBuf::from(format!(
+            "collect-{}-seed{}{shard_part}.jsonl",
+            config.target, config.seed
+        ))
+    });
+    let population = config.collect.population as usize;
+    let opened = CollectFile::open(&out, &header, args.resume, population)?;
+    let mut file = opened.file;
+
+    let progress = progress_bar(args.quiet, &plan, &config, opened.records.len() as u64);
+    let spec = SceneSpec {
+        target: config.target,
+        pose: PoseMode::Random,
+        vary_blanket: args.vary_blanket,
+        vary_body: args.vary_body,
+    };
+    let t0 = Instant::now();
+    let result = collect(
+        &config.task(),
+        spec,
+        &config.collect,
+        &plan,
+        &opened.records,
+        |g| {
+            file.append(g.records)?;
+            if let Some(pb) = &progress {
+                match plan.limit {
+                    Limit::Rollouts(_) => pb.set_position(g.rollouts_done),
+                    Limit::Poses(_) => pb.set_position(
+                        g.poses_begun.saturating_sub(1) + g.pose.stop.is_some() as u64,
+                    ),
+                }
+                pb.set_message(format!(
+                    "pose {} best {:.1} ({} rollouts)",
+                    g.pose.pose, g.pose.best_reward, g.rollouts_done
+                ));
+            }
+            Ok::<(), anyhow::Error>(())
+        },
+    );
+    let wall = t0.elapsed();
+    if let Some(pb) = &progress {
+        pb.finish_and_clear();
+    }
+    let summary = match result {
+        Ok(s) => s,
+        Err(CollectFailure::Collect(e)) => bail!("{}: {e}", out.display()),
+        Err(CollectFailure::Callback(e)) => return Err(e),
+    };
+    let rate = summary.rollouts_simulated as f64 / wall.as_secs_f64().max(1e-9);
+    let median = summary.median_best_reward();
+    if json_output {
+        let v = json!({
+            "out": out.display().to_string(),
+            "target": config.target,
+            "seed": config.seed,
+            "shard": [shard.index, shard.count],
+            "poses": summary.poses.len(),
+            "solved_fraction": summary.solved_fraction(),
+            "reward_threshold": config.collect.reward_threshold,
+            "median_best_reward": median,
+            "rollouts": summary.rollouts,
+            "rollouts_simulated": summary.rollouts_simulated,
+            "rollouts_per_s": rate,
+            "wall_s": wall.as_secs_f64(),
+        });
+        println!("{v}");
+    } else {
+        println!("wrote {}", out.display());
+        println!("poses               {}", summary.poses.len());
+        println!(
+            "reached {:<11} {:.1} % of poses",
+            config.collect.reward_threshold,
+            100.0 * summary.solved_fraction()
+        );
+        println!(
+            "median best reward  {}",
+            median.map_or("-".into(), |m| format!("{m:.1}"))
+        );
+        println!(
+            "rollouts            {} ({} simulated now)",
+            summary.rollouts, summary.rollouts_simulated
+        );
+        println!("rollouts per second {rate:.2}");
+        println!("wall time           {:.1} s", wall.as_secs_f64());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar on stderr when it is a terminal and not `--quiet`: rollouts done / budget (or poses done /
+/// poses for a pose-count plan), ETA, current pose and its best reward.
+fn progress_bar(
+    quiet: bool,
+    plan: &Plan,
+    config: &Config,
+    stored_rollouts: u64,
+) -> Option<ProgressBar> {
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let (len, unit) = match plan.limit {
+        Limit::Rollouts(_) => (
+            plan.generation_budget(&config.collect).unwrap_or(0) * config.collect.population as u64,
+            "rollouts",
+        ),
+        Limit::Poses(_) => (plan.shard_pose_count().unwrap_or(0), "poses"),
+    };
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    let style = ProgressStyle::with_template(&format!(
+        "{{bar:30}} {{pos}}/{{len}} {unit}  eta {{eta}}  {{msg}}"
+    ))
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    pb.set_style(style);
+    if matches!(plan.limit, Limit::Rollouts(_)) {
+        pb.set_position(stored_rollouts);
+    }
+    pb.enable_steady_tick(Duration::from_millis(500));
+    Some(pb)
+}

@@ -1,0 +1,167 @@
+//! `bedding eval`: a policy over seeded evaluation poses, as the paper's table (mean F1, mean reward ± std,
+//! TP/FP/FN), with the random floor and the CMA-ES oracle ceiling as alternative policies.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::ValueEnum;
+use indicatif::{ProgressBar, ProgressStyle};
+use policy::collect::CollectConfig;
+use policy::evaluate::{EvalConfig, EvalPolicy, EvalReport, evaluate};
+use serde_json::json;
+
+use crate::config::Config;
+
+/// Which policy `eval` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// The trained model of --model.
+    Model,
+    /// Uniform random actions (the floor).
+    Random,
+    /// CMA-ES per pose at the collection budget (the ceiling).
+    Oracle,
+}
+
+/// Flags of `bedding eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// The model file written by `bedding train` (required for --policy model).
+    #[arg(long, value_name = "MODEL")]
+    pub model: Option<PathBuf>,
+    /// Evaluation episodes (poses), one rollout each for a model.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: u32,
+    /// Randomise the blanket's drop pose.
+    #[arg(long)]
+    pub vary_blanket: bool,
+    /// Randomise the body shape.
+    #[arg(long)]
+    pub vary_body: bool,
+    /// The policy to evaluate.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Model)]
+    pub policy: PolicyArg,
+    /// Target: for a model, refuse it unless trained for this; for random and oracle, the target evaluated
+    /// (default: the config's).
+    #[arg(long)]
+    pub target: Option<String>,
+    /// Oracle budget per pose, rollouts (counted in whole generations of 8; the collection's 300).
+    #[arg(long, default_value_t = 300)]
+    pub oracle_rollouts: u32,
+}
+
+/// Runs `bedding eval`.
+pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<ExitCode> {
+    config.validate()?;
+    let eval_config = EvalConfig {
+        episodes: args.episodes,
+        vary_blanket: args.vary_blanket,
+        vary_body: args.vary_body,
+    };
+    eval_config
+        .validate()
+        .map_err(|e| anyhow::anyhow!("--episodes: {e}"))?;
+    let collect = CollectConfig {
+        max_rollouts_per_pose: args.oracle_rollouts,
+        ..CollectConfig::default()
+    };
+    let model = match (args.policy, &args.model) {
+        (PolicyArg::Model, None) => {
+            anyhow::bail!("--policy model needs --model MODEL (or use --policy random|oracle)")
+        }
+        (PolicyArg::Model, Some(path)) => {
+            Some(super::act::load_model(path, args.target.as_deref())?)
+        }
+        (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
+        (_, None) => {
+            if let Some(t) = &args.target {
+                config.target = super::parse_target(t)?;
+            }
+            if args.policy == PolicyArg::Oracle {
+                collect
+                    .validate()
+                    .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?;
+            }
+            None
+        }
+    };
+    let (policy, target) = match (&model, args.policy) {
+        (Some(m), _) => (EvalPolicy::Model(m), m.metadata().target),
+        (None, PolicyArg::Oracle) => (EvalPolicy::Oracle(&collect), config.target),
+        (None, _) => (EvalPolicy::Random, config.target),
+    };
+    let bar = if json_output {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.episodes as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes, eta {eta}")
+            .expect("valid template"),
+    );
+    bar.set_prefix(format!("eval {}", policy.name()));
+    let t0 = Instant::now();
+    let report = evaluate(
+        &config.task(),
+        target,
+        policy,
+        &eval_config,
+        config.seed,
+        &|_| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    if json_output {
+        let mut v = serde_json::to_value(&report.summary)?;
+        v["model"] = json!(args.model.as_ref().map(|p| p.display().to_string()));
+        v["episode_results"] = serde_json::to_value(&report.episodes)?;
+        v["timing"] = json!({ "seconds": seconds });
+        println!("{v}");
+    } else {
+        print!(
+            "{}",
+            table(
+                &report,
+                args.model.as_ref().map(|p| p.display().to_string())
+            )
+        );
+        println!("  wall time          {seconds:.1} s");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The human table (everything but the wall time, so equal seeds give equal tables).
+fn table(report: &EvalReport, model: Option<String>) -> String {
+    let s = &report.summary;
+    let conditions = match (s.vary_blanket, s.vary_body) {
+        (false, false) => "original conditions",
+        (true, false) => "varied blanket",
+        (false, true) => "varied body",
+        (true, true) => "varied blanket and body",
+    };
+    let source = model.map(|m| format!(" ({m})")).unwrap_or_default();
+    let n = s.episodes;
+    format!(
+        "eval policy {}{source}, target {}, {n} episodes, seed {}, {conditions}\n\
+         \x20 mean F1            {:.3}\n\
+         \x20 mean reward        {:.2} +- {:.2} (population std)\n\
+         \x20 mean TP / FP / FN  {:.1} / {:.1} / {:.1}\n\
+         \x20 clipped grasps     {} of {n}\n\
+         \x20 diverged rollouts  {} of {n}\n\
+         \x20 rollouts           {}\n",
+        s.policy,
+        s.target,
+        s.seed,
+        s.mean_f1,
+        s.mean_reward,
+        s.std_reward,
+        s.mean_tp,
+        s.mean_fp,
+        s.mean_fn,
+        s.clipped,
+        s.diverged,
+        s.rollouts
+    )
+}

@@ -1,0 +1,229 @@
+//! `bedding eval`: same seed, same table (for a model, the random floor and the oracle); refused models.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use human::Target;
+use policy::mlp::{InputNormalisation, Mlp};
+use policy::model::{DataProvenance, Model, ModelMetadata};
+use policy::supervised::TrainConfig;
+use rand::SeedableRng;
+
+fn bedding(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bedding-eval-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A coarse, cheap configuration (a 16 x 21 blanket, 3 substeps) so the tests run in seconds.
+fn cheap_config(d: &Path) -> PathBuf {
+    let p = d.join("cheap.toml");
+    std::fs::write(
+        &p,
+        "[physics]\nsubsteps = 3\n\n[grid]\nn_x = 16\nn_y = 21\n",
+    )
+    .unwrap();
+    p
+}
+
+fn model_file(d: &Path, target: Target) -> PathBuf {
+    let mlp = Mlp::glorot(
+        &mut rand_chacha::ChaCha8Rng::seed_from_u64(5),
+        InputNormalisation::None,
+    )
+    .unwrap();
+    let data = DataProvenance {
+        file_fnv1a: "0".repeat(16),
+        records: 2,
+        pairs_selected: 2,
+        pairs_train: 2,
+        pairs_holdout: 0,
+        poses_train: 2,
+        poses_holdout: 0,
+        collect_seed: 1,
+        collect_config_hash: "0".repeat(16),
+    };
+    let meta = ModelMetadata::new(
+        target,
+        InputNormalisation::None,
+        TrainConfig::default(),
+        1,
+        data,
+        0.0,
+        None,
+    );
+    let path = d.join("m.safetensors");
+    std::fs::write(&path, Model::new(mlp, meta).unwrap().to_bytes().unwrap()).unwrap();
+    path
+}
+
+/// The JSON report without its wall time.
+fn report(args: &[&str]) -> serde_json::Value {
+    let out = bedding(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    v.as_object_mut().unwrap().remove("timing");
+    v
+}
+
+#[test]
+fn eval_with_the_same_seed_gives_the_same_table() {
+    let d = dir("same");
+    let c = cheap_config(&d);
+    let m = model_file(&d, Target::LowerLegs);
+    let (c, m) = (c.to_str().unwrap(), m.to_str().unwrap());
+    let base = [
+        "eval",
+        "--config",
+        c,
+        "--model",
+        m,
+        "--episodes",
+        "3",
+        "--json",
+    ];
+    let a = report(&[&base[..], &["--seed", "4", "--threads", "1"]].concat());
+    let b = report(&[&base[..], &["--seed", "4", "--threads", "2"]].concat());
+    assert_eq!(a, b, "same seed, same table, whatever the thread count");
+    let other = report(&[&base[..], &["--seed", "5"]].concat());
+    assert_ne!(
+        a["episode_results"], other["episode_results"],
+        "another seed, other poses"
+    );
+    for key in [
+        "mean_f1",
+        "mean_reward",
+        "std_reward",
+        "mean_tp",
+        "mean_fp",
+        "mean_fn",
+        "clipped",
+        "diverged",
+    ] {
+        assert!(a[key].is_number(), "{key}");
+    }
+    assert_eq!(a["episodes"], 3);
+    assert_eq!(a["rollouts"], 3);
+    assert_eq!(a["policy"], "model");
+    // The human table is identical too, apart from the wall-time line.
+    let text = |seed: &str| {
+        let out = bedding(&[
+            "eval",
+            "--config",
+            c,
+            "--model",
+            m,
+            "--episodes",
+            "2",
+            "--seed",
+            seed,
+        ]);
+        assert!(out.status.success());
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.contains("wall time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let t = text("4");
+    assert_eq!(t, text("4"));
+    assert!(
+        t.contains("mean F1") && t.contains("+-") && t.contains("TP / FP / FN"),
+        "{t}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn the_random_floor_and_the_oracle_are_seeded_and_the_oracle_beats_the_floor() {
+    let d = dir("bounds");
+    let c = cheap_config(&d);
+    let c = c.to_str().unwrap();
+    let random = [
+        "eval",
+        "--config",
+        c,
+        "--policy",
+        "random",
+        "--episodes",
+        "2",
+        "--seed",
+        "2",
+        "--json",
+    ];
+    let r = report(&random);
+    assert_eq!(r, report(&random));
+    assert_eq!(r["policy"], "random");
+    let oracle = [
+        "eval",
+        "--config",
+        c,
+        "--policy",
+        "oracle",
+        "--oracle-rollouts",
+        "16",
+        "--episodes",
+        "2",
+        "--seed",
+        "2",
+        "--json",
+    ];
+    let o = report(&oracle);
+    assert_eq!(o, report(&oracle));
+    assert_eq!(o["policy"], "oracle");
+    let used = o["rollouts"].as_u64().unwrap();
+    assert!((2..=2 * 16).contains(&used), "oracle rollouts {used}");
+    // The oracle's best of up to 16 rollouts per pose is no worse than one random rollout on average... by a
+    // margin a broken oracle would not show.
+    assert!(
+        o["mean_reward"].as_f64().unwrap() > r["mean_reward"].as_f64().unwrap(),
+        "{o} vs {r}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn eval_refuses_bad_models_and_flags_in_one_line() {
+    let d = dir("errors");
+    let m = model_file(&d, Target::LeftArm);
+    let m = m.to_str().unwrap();
+    let check = |args: &[&str], needle: &str| {
+        let out = bedding(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+    };
+    check(
+        &["eval", "--model", m, "--target", "legs"],
+        "the model is for target left-arm, not lower-legs",
+    );
+    check(&["eval"], "--policy model needs --model");
+    check(
+        &["eval", "--model", m, "--episodes", "0"],
+        "episodes must be at least 1",
+    );
+    check(
+        &["eval", "--policy", "random", "--model", m],
+        "--model is only used with --policy model",
+    );
+    let junk = d.join("junk.safetensors");
+    std::fs::write(&junk, b"\x10\x00\x00\x00\x00\x00\x00\x00{\"a\":1}").unwrap();
+    check(
+        &["eval", "--model", junk.to_str().unwrap()],
+        "junk.safetensors:",
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -1,0 +1,415 @@
+//! The supervised policy network of the paper on candle: 12 → 32 → 32 → 4, ReLU, ReLU, tanh (reference.md §10,
+//! optimizers.md §4).
+//!
+//! Layout: every dense layer computes `y = x Wᵀ + b` with `W` of shape `[out, in]` and `b` of shape `[out]`, the
+//! PyTorch `nn.Linear` convention. The tensor names are those of PyTorch's
+//! `nn.Sequential(Linear(12, 32), ReLU(), Linear(32, 32), ReLU(), Linear(32, 4), Tanh())` state dict
+//! ([`TENSOR_NAMES`]), so a saved model loads into that module with `load_state_dict` unchanged.
+//!
+//! The input may be standardised ([`InputNormalisation`]); the paper feeds the raw observation (reference.md §8:
+//! "no normalisation anywhere"), which is [`InputNormalisation::None`].
+//!
+//! Initialisation is Keras's default, done with our own seeded generator so it is reproducible: Glorot-uniform
+//! kernels `W ~ U(−l, l)`, `l = sqrt(6 / (fan_in + fan_out))` (Glorot & Bengio 2010, eq. 16), and zero biases.
+
+use candle_core::{DType, Device, Tensor, Var};
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+use task::OBSERVATION_LEN;
+
+/// Width of the input (the 12-number pose observation).
+pub const INPUT_DIM: usize = OBSERVATION_LEN;
+/// Width of the output (the normalised action gx, gy, rx, ry).
+pub const OUTPUT_DIM: usize = 4;
+/// Layer widths from input to output (reference.md §10).
+pub const LAYER_SIZES: [usize; 4] = [INPUT_DIM, 32, 32, OUTPUT_DIM];
+/// Activation after each dense layer (reference.md §10).
+pub const ACTIVATIONS: [Activation; 3] = [Activation::Relu, Activation::Relu, Activation::Tanh];
+/// Weight and bias tensor names of each dense layer, PyTorch `nn.Sequential` state-dict names (the activations
+/// occupy the odd indices).
+pub const TENSOR_NAMES: [(&str, &str); 3] = [
+    ("0.weight", "0.bias"),
+    ("2.weight", "2.bias"),
+    ("4.weight", "4.bias"),
+];
+
+/// Smallest input standard deviation used for standardisation; a constant input gets 1 instead.
+pub const MIN_INPUT_STD: f32 = 1e-6;
+
+/// An element-wise activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Activation {
+    /// max(0, x).
+    Relu,
+    /// tanh(x), keeping the action inside [-1, 1].
+    Tanh,
+}
+
+/// How the observation is transformed before the first layer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum InputNormalisation {
+    /// The raw observation (the paper).
+    None,
+    /// `(x − mean) / std` per component, with the statistics of the training inputs.
+    Standardise {
+        /// Mean of each observation component over the training inputs (metres or radians).
+        mean: [f32; INPUT_DIM],
+        /// Population standard deviation of each component (metres or radians), at least [`MIN_INPUT_STD`].
+        std: [f32; INPUT_DIM],
+    },
+}
+
+impl InputNormalisation {
+    /// The statistics of `inputs` (population mean and standard deviation, accumulated in f64 in order); a
+    /// component whose deviation is below [`MIN_INPUT_STD`] gets 1 so it passes through centred.
+    pub fn fit(inputs: &[[f32; INPUT_DIM]]) -> InputNormalisation {
+        let n = inputs.len().max(1) as f64;
+        let mut mean = [0.0f32; INPUT_DIM];
+        let mut std = [1.0f32; INPUT_DIM];
+        for i in 0..INPUT_DIM {
+            let m = inputs.iter().map(|x| x[i] as f64).sum::<f64>() / n;
+            let var = inputs
+                .iter()
+                .map(|x| (x[i] as f64 - m).powi(2))
+                .sum::<f64>()
+                / n;
+            mean[i] = m as f32;
+            let s = var.sqrt() as f32;
+            std[i] = if s >= MIN_INPUT_STD { s } else { 1.0 };
+        }
+        InputNormalisation::Standardise { mean, std }
+    }
+
+    /// Applies the transform to one observation.
+    pub fn apply(&self, x: &[f32; INPUT_DIM]) -> [f32; INPUT_DIM] {
+        match self {
+            InputNormalisation::None => *x,
+            InputNormalisation::Standardise { mean, std } => {
+                std::array::from_fn(|i| (x[i] - mean[i]) / std[i])
+            }
+        }
+    }
+
+    /// Checks the statistics are finite and the deviations positive.
+    pub fn validate(&self) -> Result<(), MlpError> {
+        if let InputNormalisation::Standardise { mean, std } = self {
+            if let Some(i) = mean.iter().position(|v| !v.is_finite()) {
+                return Err(MlpError::Invalid(format!(
+                    "normalisation mean[{i}] is {}, not finite",
+                    mean[i]
+                )));
+            }
+            if let Some(i) = std
+                .iter()
+                .position(|v| !v.is_finite() || *v < MIN_INPUT_STD)
+            {
+                return Err(MlpError::Invalid(format!(
+                    "normalisation std[{i}] is {}, not a finite number >= {MIN_INPUT_STD}",
+                    std[i]
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why a network could not be built or run.
+#[derive(Debug, thiserror::Error)]
+pub enum MlpError {
+    /// Parameters of the wrong shape or value.
+    #[error("{0}")]
+    Invalid(String),
+    /// candle reported an error.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Plain copies of one dense layer's parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerParameters {
+    /// Weight matrix `[out, in]`, row-major.
+    pub weight: Vec<f32>,
+    /// Bias `[out]`.
+    pub bias: Vec<f32>,
+}
+
+/// One dense layer.
+#[derive(Clone, Debug)]
+struct Dense {
+    weight: Var,
+    bias: Var,
+    activation: Activation,
+}
+
+/// The policy network: three dense layers on the CPU in f32, plus the input transform.
+#[derive(Clone, Debug)]
+pub struct Mlp {
+    layers: Vec<Dense>,
+    input: InputNormalisation,
+}
+
+impl Mlp {
+    /// A freshly initialised network: Glorot-uniform weights drawn in layer order, row-major, from `rng`; zero
+    /// biases (Keras defaults, optimizers.md §4).
+    pub fn glorot(rng: &mut impl Rng, input: InputNormalisation) -> Result<Mlp, MlpError> {
+        let layers = (0..ACTIVATIONS.len())
+            .map(|k| {
+                let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+                // Glorot & Bengio (2010) eq. 16: U(-l, l), l = sqrt(6 / (fan_in + fan_out)).
+                let limit = (6.0 / (fan_in + fan_out) as f64).sqrt() as f32;
+                let weight = (0..fan_in * fan_out)
+                    .map(|_| rng.random_range(-limit..limit))
+                    .collect();
+                LayerParameters {
+                    weight,
+                    bias: vec![0.0; fan_out],
+                }
+            })
+            .collect::<Vec<_>>();
+        Mlp::from_parameters(&layers, input)
+    }
+
+    /// A network with the given parameters; refuses wrong lengths and non-finite values.
+    pub fn from_parameters(
+        layers: &[LayerParameters],
+        input: InputNormalisation,
+    ) -> Result<Mlp, MlpError> {
+        input.validate()?;
+        if layers.len() != ACTIVATIONS.len() {
+            return Err(MlpError::Invalid(format!(
+                "expected {} layers, got {}",
+                ACTIVATIONS.len(),
+                layers.len()
+            )));
+        }
+        let dense = layers
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+                let (wname, bname) = TENSOR_NAMES[k];
+                check_values(wname, &p.weight, fan_in * fan_out)?;
+                check_values(bname, &p.bias, fan_out)?;
+                let weight = Var::from_tensor(&Tensor::from_slice(
+                    &p.weight,
+                    (fan_out, fan_in),
+                    &Device::Cpu,
+                )?)?;
+                let bias = Var::from_tensor(&Tensor::from_slice(&p.bias, fan_out, &Device::Cpu)?)?;
+                Ok(Dense {
+                    weight,
+                    bias,
+                    activation: ACTIVATIONS[k],
+                })
+            })
+            .collect::<Result<Vec<_>, MlpError>>()?;
+        Ok(Mlp {
+            layers: dense,
+            input,
+        })
+    }
+
+    /// Copies of the parameters, layer by layer.
+    pub fn parameters(&self) -> Result<Vec<LayerParameters>, MlpError> {
+        self.layers
+            .iter()
+            .map(|d| {
+                Ok(LayerParameters {
+                    weight: d.weight.as_tensor().flatten_all()?.to_vec1::<f32>()?,
+                    bias: d.bias.to_vec1::<f32>()?,
+                })
+            })
+            .collect()
+    }
+
+    /// The trainable variables (weight, bias of each layer, in order), for an optimiser.
+    pub fn vars(&self) -> Vec<Var> {
+        self.layers
+            .iter()
+            .flat_map(|d| [d.weight.clone(), d.bias.clone()])
+            .collect()
+    }
+
+    /// The input transform.
+    pub fn input(&self) -> &InputNormalisation {
+        &self.input
+    }
+
+    /// The network on a batch `[n, 12]` of already transformed inputs, giving `[n, 4]`.
+    pub fn forward_transformed(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        let mut h = x.clone();
+        for d in &self.layers {
+            // Dense layer: h Wᵀ + b (PyTorch nn.Linear).
+            h = h
+                .matmul(&d.weight.as_tensor().t()?)?
+                .broadcast_add(d.bias.as_tensor())?;
+            h = match d.activation {
+                Activation::Relu => h.relu()?,
+                Activation::Tanh => h.tanh()?,
+            };
+        }
+        Ok(h)
+    }
+
+    /// A batch of raw observations as the transformed `[n, 12]` input tensor.
+    pub fn input_tensor(&self, observations: &[[f32; INPUT_DIM]]) -> candle_core::Result<Tensor> {
+        let flat: Vec<f32> = observations
+            .iter()
+            .flat_map(|o| self.input.apply(o))
+            .collect();
+        Tensor::from_vec(flat, (observations.len(), INPUT_DIM), &Device::Cpu)
+    }
+
+    /// The normalised actions for raw observations, one forward pass over the batch.
+    pub fn predict_batch(
+        &self,
+        observations: &[[f32; INPUT_DIM]],
+    ) -> Result<Vec<[f32; OUTPUT_DIM]>, MlpError> {
+        if observations.is_empty() {
+            return Ok(Vec::new());
+        }
+        let y = self.forward_transformed(&self.input_tensor(observations)?)?;
+        let rows = y.to_dtype(DType::F32)?.to_vec2::<f32>()?;
+        Ok(rows
+            .into_iter()
+            .map(|r| std::array::from_fn(|j| r[j]))
+            .collect())
+    }
+
+    /// The normalised action for one raw observation (a batch of one, so the same bits whichever caller).
+    pub fn predict(&self, observation: &[f32; INPUT_DIM]) -> Result<[f32; OUTPUT_DIM], MlpError> {
+        Ok(self.predict_batch(std::slice::from_ref(observation))?[0])
+    }
+}
+
+fn check_values(name: &str, values: &[f32], len: usize) -> Result<(), MlpError> {
+    if values.len() != len {
+        return Err(MlpError::Invalid(format!(
+            "{name} has {} values, expected {len}",
+            values.len()
+        )));
+    }
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(MlpError::Invalid(format!(
+            "{name} holds a non-finite value ({}) at index {i}",
+            values[i]
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn glorot_init_is_seeded_bounded_and_has_zero_biases() {
+        let a = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(3), InputNormalisation::None).unwrap();
+        let b = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(3), InputNormalisation::None).unwrap();
+        let c = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(4), InputNormalisation::None).unwrap();
+        let (pa, pb, pc) = (
+            a.parameters().unwrap(),
+            b.parameters().unwrap(),
+            c.parameters().unwrap(),
+        );
+        assert_eq!(pa, pb);
+        assert_ne!(pa, pc);
+        for (k, layer) in pa.iter().enumerate() {
+            let limit = (6.0 / (LAYER_SIZES[k] + LAYER_SIZES[k + 1]) as f32).sqrt();
+            assert_eq!(layer.weight.len(), LAYER_SIZES[k] * LAYER_SIZES[k + 1]);
+            assert!(layer.weight.iter().all(|w| w.abs() <= limit));
+            // A uniform draw uses the range: the largest magnitude is near the limit.
+            let max = layer.weight.iter().fold(0.0f32, |m, w| m.max(w.abs()));
+            assert!(
+                max > 0.8 * limit,
+                "layer {k}: max |w| {max} vs limit {limit}"
+            );
+            assert!(layer.bias.iter().all(|&b| b == 0.0));
+        }
+    }
+
+    #[test]
+    fn forward_matches_a_hand_computed_network() {
+        // W1 = I-like selector, everything else chosen so the result is easy to compute by hand.
+        let mut layers: Vec<LayerParameters> = (0..3)
+            .map(|k| LayerParameters {
+                weight: vec![0.0; LAYER_SIZES[k] * LAYER_SIZES[k + 1]],
+                bias: vec![0.0; LAYER_SIZES[k + 1]],
+            })
+            .collect();
+        layers[0].weight[0] = 1.0; // h1[0] = relu(x0)
+        layers[0].weight[12 + 1] = -1.0; // h1[1] = relu(-x1)
+        layers[1].weight[0] = 2.0; // h2[0] = relu(2 h1[0] + 0.5)
+        layers[1].bias[0] = 0.5;
+        layers[1].weight[32 + 1] = 1.0; // h2[1] = relu(h1[1])
+        layers[2].weight[0] = 1.0; // y0 = tanh(h2[0])
+        layers[2].weight[32 + 1] = -0.5; // y1 = tanh(-0.5 h2[1] + 0.1)
+        layers[2].bias[1] = 0.1;
+        let mlp = Mlp::from_parameters(&layers, InputNormalisation::None).unwrap();
+        let mut x = [0.0f32; 12];
+        x[0] = 0.3;
+        x[1] = -0.8;
+        let y = mlp.predict(&x).unwrap();
+        assert!((y[0] - (2.0f32 * 0.3 + 0.5).tanh()).abs() < 1e-6, "{y:?}");
+        assert!((y[1] - (-0.5f32 * 0.8 + 0.1).tanh()).abs() < 1e-6, "{y:?}");
+        assert_eq!(y[2], 0.0);
+        x[0] = -1.0; // relu cuts it: y0 = tanh(0.5)
+        assert!((mlp.predict(&x).unwrap()[0] - 0.5f32.tanh()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn outputs_stay_inside_the_action_box() {
+        let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None).unwrap();
+        let y = mlp.predict(&[1e4; 12]).unwrap();
+        assert!(y.iter().all(|v| (-1.0..=1.0).contains(v)), "{y:?}");
+    }
+
+    #[test]
+    fn standardisation_centres_and_scales_and_tolerates_a_constant_input() {
+        let inputs: Vec<[f32; 12]> = (0..4)
+            .map(|i| std::array::from_fn(|j| if j == 5 { 2.0 } else { i as f32 }))
+            .collect();
+        let norm = InputNormalisation::fit(&inputs);
+        let InputNormalisation::Standardise { mean, std } = &norm else {
+            panic!()
+        };
+        assert_eq!(mean[0], 1.5);
+        assert!((std[0] - 1.25f32.sqrt()).abs() < 1e-6);
+        assert_eq!(std[5], 1.0, "a constant component passes through");
+        assert_eq!(norm.apply(&inputs[3])[5], 0.0);
+        assert!((norm.apply(&inputs[3])[0] - 1.5 / 1.25f32.sqrt()).abs() < 1e-6);
+        norm.validate().unwrap();
+    }
+
+    #[test]
+    fn non_finite_or_misshapen_parameters_are_refused() {
+        let good = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None)
+            .unwrap()
+            .parameters()
+            .unwrap();
+        let mut nan = good.clone();
+        nan[1].weight[7] = f32::NAN;
+        let e = Mlp::from_parameters(&nan, InputNormalisation::None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("2.weight") && e.contains("non-finite") && e.contains("index 7"),
+            "{e}"
+        );
+        let mut short = good.clone();
+        short[2].bias.pop();
+        let e = Mlp::from_parameters(&short, InputNormalisation::None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("4.bias has 3 values, expected 4"), "{e}");
+        let bad_norm = InputNormalisation::Standardise {
+            mean: [0.0; 12],
+            std: [0.0; 12],
+        };
+        assert!(Mlp::from_parameters(&good, bad_norm).is_err());
+    }
+}

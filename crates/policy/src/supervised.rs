@@ -1,0 +1,667 @@
+//! Supervised training of the [`Mlp`] on collected observation-action pairs (reference.md §10, optimizers.md §4).
+//!
+//! The paper's recipe: pairs with reward > 90, MSE on the normalised action (mean over the 4 outputs and the batch,
+//! as Keras's `mse`), Adam (lr 1e-3, β1 0.9, β2 0.999, ε 1e-7), batch 8, 100 epochs, shuffled every epoch. Added
+//! here: a seeded held-out split by pose, optional input standardisation, an optional best-action-per-pose filter.
+//!
+//! Determinism: the initialisation, the split and the shuffles draw from ChaCha8 streams of the seed
+//! ([`STREAM_INIT`], [`STREAM_SPLIT`], [`STREAM_SHUFFLE`]), and all candle work runs on a private one-thread rayon
+//! pool, so the same pairs, configuration and seed give the same weights bit for bit whatever the caller's thread
+//! count.
+
+use std::collections::BTreeMap;
+
+use candle_core::{Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::data::RolloutRecord;
+use crate::mlp::{INPUT_DIM, InputNormalisation, Mlp, MlpError, OUTPUT_DIM};
+
+/// ChaCha8 stream of the weight initialisation.
+pub const STREAM_INIT: u64 = 11;
+/// ChaCha8 stream of the held-out split.
+pub const STREAM_SPLIT: u64 = 12;
+/// ChaCha8 stream of the per-epoch shuffles.
+pub const STREAM_SHUFFLE: u64 = 13;
+/// Fewest training pairs a model is trained on.
+pub const MIN_TRAIN_PAIRS: usize = 2;
+
+/// Hyperparameters of the supervised training (the `[train]` settings; defaults are the paper's).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Passes over the training pairs (default: 100).
+    pub epochs: u32,
+    /// Pairs per Adam step; the last batch of an epoch may be smaller (default: 8).
+    pub batch_size: u32,
+    /// Adam learning rate (default: 1e-3).
+    pub learning_rate: f64,
+    /// Adam first-moment decay β1 (default: 0.9).
+    pub beta1: f64,
+    /// Adam second-moment decay β2 (default: 0.999).
+    pub beta2: f64,
+    /// Adam ε (default: 1e-7).
+    pub epsilon: f64,
+    /// Pairs are kept when their reward is strictly above this, reward points (default: 90).
+    pub min_reward: f32,
+    /// Keep only the best-rewarded action of each pose (default: false).
+    pub best_per_pose: bool,
+    /// Standardise the inputs with the training statistics (default: false).
+    pub standardise: bool,
+    /// Fraction of the poses held out for validation, in [0, 1) (default: 0.1).
+    pub holdout_fraction: f64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            // Paper: "100 epochs", consistent with the shipped models' Adam step counters (reference.md §9).
+            epochs: 100,
+            // Paper: batch size 8.
+            batch_size: 8,
+            // Keras 2.3 Adam defaults as stored in the shipped model (optimizers.md §4).
+            learning_rate: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            epsilon: 1e-7,
+            // The paper keeps pairs "with reward > 90".
+            min_reward: 90.0,
+            best_per_pose: false,
+            // The paper feeds the raw observation (reference.md §8).
+            standardise: false,
+            // The paper states no split; one pose in ten measures generalisation to unseen poses.
+            holdout_fraction: 0.1,
+        }
+    }
+}
+
+/// Why training could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// A configuration value is out of range; the message names the field.
+    #[error("invalid train config: {0}")]
+    InvalidConfig(String),
+    /// Too few pairs remain after the filter and the split.
+    #[error(
+        "only {train} training pair(s) (of {selected} selected, {holdout} held out) pass the filter {filter}; at least {MIN_TRAIN_PAIRS} are needed"
+    )]
+    TooFewPairs {
+        /// Pairs left for training.
+        train: usize,
+        /// Pairs that passed the filter.
+        selected: usize,
+        /// Pairs held out.
+        holdout: usize,
+        /// The filter, in words.
+        filter: String,
+    },
+    /// A pair holds a non-finite or out-of-range value.
+    #[error("pair {index} (pose {pose}): {problem}")]
+    BadPair {
+        /// Index of the pair.
+        index: usize,
+        /// Its pose.
+        pose: u64,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The network failed.
+    #[error(transparent)]
+    Mlp(#[from] MlpError),
+}
+
+impl From<candle_core::Error> for TrainError {
+    fn from(e: candle_core::Error) -> Self {
+        TrainError::Mlp(MlpError::Candle(e))
+    }
+}
+
+impl TrainConfig {
+    /// Rejects nonsense values.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let bad = |m: String| Err(TrainError::InvalidConfig(m));
+        if self.epochs == 0 {
+            return bad("epochs must be at least 1".into());
+        }
+        if self.batch_size == 0 {
+            return bad("batch_size must be at least 1".into());
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return bad(format!(
+                "learning_rate is {}, must be a positive number",
+                self.learning_rate
+            ));
+        }
+        for (name, v) in [("beta1", self.beta1), ("beta2", self.beta2)] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return bad(format!("{name} is {v}, must be in [0, 1)"));
+            }
+        }
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return bad(format!(
+                "epsilon is {}, must be a positive number",
+                self.epsilon
+            ));
+        }
+        if !self.min_reward.is_finite() {
+            return bad(format!("min_reward is {}, must be finite", self.min_reward));
+        }
+        if !(self.holdout_fraction.is_finite() && (0.0..1.0).contains(&self.holdout_fraction)) {
+            return bad(format!(
+                "holdout_fraction is {}, must be in [0, 1)",
+                self.holdout_fraction
+            ));
+        }
+        Ok(())
+    }
+
+    /// The pair filter in words, for messages: `reward > 90` or `reward > 90, best per pose`.
+    pub fn filter_text(&self) -> String {
+        if self.best_per_pose {
+            format!("reward > {}, best per pose", self.min_reward)
+        } else {
+            format!("reward > {}", self.min_reward)
+        }
+    }
+}
+
+/// One training example.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pair {
+    /// Pose index in the collection (the split groups by it).
+    pub pose: u64,
+    /// The 12-number observation (metres, radians).
+    pub observation: [f32; INPUT_DIM],
+    /// The normalised action, each component in [-1, 1].
+    pub action: [f32; OUTPUT_DIM],
+    /// Reward of the rollout, reward points.
+    pub reward: f32,
+}
+
+/// The training pairs of `records`: completed rollouts with reward strictly above `min_reward`, in file order;
+/// with `best_per_pose`, only the best of each pose (the first of equal rewards), in pose order.
+pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: bool) -> Vec<Pair> {
+    let kept = records
+        .iter()
+        .filter(|r| r.outcome == "completed" && r.reward.total > min_reward)
+        .map(|r| Pair {
+            pose: r.pose,
+            observation: r.observation,
+            action: r.action,
+            reward: r.reward.total,
+        });
+    if !best_per_pose {
+        return kept.collect();
+    }
+    let mut best: BTreeMap<u64, Pair> = BTreeMap::new();
+    for p in kept {
+        match best.get(&p.pose) {
+            Some(b) if b.reward >= p.reward => {}
+            _ => {
+                best.insert(p.pose, p);
+            }
+        }
+    }
+    best.into_values().collect()
+}
+
+/// The pairs split by pose into training and held-out sets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Split {
+    /// Pairs trained on, input order.
+    pub train: Vec<Pair>,
+    /// Pairs held out, input order.
+    pub holdout: Vec<Pair>,
+    /// Held-out pose indices, ascending.
+    pub holdout_poses: Vec<u64>,
+    /// Number of distinct training poses.
+    pub train_poses: usize,
+}
+
+/// Holds out `round(fraction · poses)` whole poses (at least one when `fraction > 0` and there are two or more
+/// poses; never all of them), chosen by a seeded Fisher-Yates shuffle of the sorted pose list.
+pub fn split_by_pose(pairs: &[Pair], fraction: f64, rng: &mut impl Rng) -> Split {
+    let mut poses: Vec<u64> = pairs.iter().map(|p| p.pose).collect();
+    poses.sort_unstable();
+    poses.dedup();
+    let n = poses.len();
+    let mut k = (fraction * n as f64).round() as usize;
+    if fraction > 0.0 && n >= 2 {
+        k = k.max(1);
+    }
+    k = k.min(n.saturating_sub(1));
+    shuffle(&mut poses, rng);
+    let mut held: Vec<u64> = poses[..k].to_vec();
+    held.sort_unstable();
+    let (holdout, train): (Vec<Pair>, Vec<Pair>) = pairs
+        .iter()
+        .partition(|p| held.binary_search(&p.pose).is_ok());
+    Split {
+        train,
+        holdout,
+        holdout_poses: held,
+        train_poses: n - k,
+    }
+}
+
+/// Fisher-Yates shuffle (Knuth vol. 2, algorithm P) with our generator, so the permutation depends only on it.
+fn shuffle<T>(items: &mut [T], rng: &mut impl Rng) {
+    for i in (1..items.len()).rev() {
+        let j = rng.random_range(0..=i);
+        items.swap(i, j);
+    }
+}
+
+/// The errors after one epoch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpochLog {
+    /// Epoch number, from 1.
+    pub epoch: u32,
+    /// MSE over all training pairs after the epoch (normalised action units squared).
+    pub train_mse: f64,
+    /// MSE over the held-out pairs after the epoch; `None` without a held-out set.
+    pub holdout_mse: Option<f64>,
+}
+
+/// A trained network and how it got there.
+#[derive(Clone, Debug)]
+pub struct Trained {
+    /// The network.
+    pub mlp: Mlp,
+    /// One entry per epoch.
+    pub log: Vec<EpochLog>,
+    /// The split used.
+    pub split: Split,
+    /// Adam steps taken.
+    pub steps: u64,
+}
+
+/// Trains the paper's network on `pairs` with `config`; `seed` drives initialisation, split and shuffles.
+/// `on_epoch` sees each epoch's errors as they are measured (for progress reports).
+pub fn train(
+    pairs: &[Pair],
+    config: &TrainConfig,
+    seed: u64,
+    on_epoch: impl FnMut(&EpochLog) + Send,
+) -> Result<Trained, TrainError> {
+    config.validate()?;
+    for (index, p) in pairs.iter().enumerate() {
+        let bad = |problem: String| {
+            Err(TrainError::BadPair {
+                index,
+                pose: p.pose,
+                problem,
+            })
+        };
+        if let Some(i) = p.observation.iter().position(|v| !v.is_finite()) {
+            return bad(format!(
+                "observation[{i}] is {}, not finite",
+                p.observation[i]
+            ));
+        }
+        if let Some(i) = p
+            .action
+            .iter()
+            .position(|v| !(v.is_finite() && (-1.0..=1.0).contains(v)))
+        {
+            return bad(format!("action[{i}] is {}, outside [-1, 1]", p.action[i]));
+        }
+    }
+    let stream = |s: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(s);
+        rng
+    };
+    let split = split_by_pose(pairs, config.holdout_fraction, &mut stream(STREAM_SPLIT));
+    if split.train.len() < MIN_TRAIN_PAIRS {
+        return Err(TrainError::TooFewPairs {
+            train: split.train.len(),
+            selected: pairs.len(),
+            holdout: split.holdout.len(),
+            filter: config.filter_text(),
+        });
+    }
+    // candle's CPU matmul hands work to rayon; a private one-thread pool keeps training single-threaded (fastest at
+    // batch 8, deps.md §3) and independent of the global pool.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| TrainError::InvalidConfig(format!("cannot start the training thread: {e}")))?;
+    let (mlp, log, steps) = pool.install(|| {
+        fit(
+            &split,
+            config,
+            &mut stream(STREAM_INIT),
+            &mut stream(STREAM_SHUFFLE),
+            on_epoch,
+        )
+    })?;
+    Ok(Trained {
+        mlp,
+        log,
+        split,
+        steps,
+    })
+}
+
+fn fit(
+    split: &Split,
+    config: &TrainConfig,
+    init_rng: &mut ChaCha8Rng,
+    shuffle_rng: &mut ChaCha8Rng,
+    mut on_epoch: impl FnMut(&EpochLog),
+) -> Result<(Mlp, Vec<EpochLog>, u64), TrainError> {
+    let inputs: Vec<[f32; INPUT_DIM]> = split.train.iter().map(|p| p.observation).collect();
+    let normalisation = if config.standardise {
+        InputNormalisation::fit(&inputs)
+    } else {
+        InputNormalisation::None
+    };
+    let mlp = Mlp::glorot(init_rng, normalisation)?;
+    // Plain Adam is AdamW with zero weight decay (Loshchilov & Hutter 2019, alg. 2 with λ = 0).
+    let mut adam = AdamW::new(
+        mlp.vars(),
+        ParamsAdamW {
+            lr: config.learning_rate,
+            beta1: config.beta1,
+            beta2: config.beta2,
+            eps: config.epsilon,
+            weight_decay: 0.0,
+        },
+    )?;
+    let train_x = mlp.input_tensor(&inputs)?;
+    let train_y = targets(&split.train)?;
+    let holdout = if split.holdout.is_empty() {
+        None
+    } else {
+        let obs: Vec<[f32; INPUT_DIM]> = split.holdout.iter().map(|p| p.observation).collect();
+        Some((mlp.input_tensor(&obs)?, targets(&split.holdout)?))
+    };
+    let n = split.train.len();
+    let batch = config.batch_size as usize;
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut log = Vec::with_capacity(config.epochs as usize);
+    let mut steps = 0u64;
+    for epoch in 1..=config.epochs {
+        shuffle(&mut order, shuffle_rng);
+        for chunk in order.chunks(batch) {
+            let idx = Tensor::from_slice(chunk, chunk.len(), &Device::Cpu)?;
+            let x = train_x.index_select(&idx, 0)?;
+            let y = train_y.index_select(&idx, 0)?;
+            // Keras `mse`: mean over the batch and the 4 outputs.
+            let loss = candle_nn::loss::mse(&mlp.forward_transformed(&x)?, &y)?;
+            adam.backward_step(&loss)?;
+            steps += 1;
+        }
+        let mse = |x: &Tensor, y: &Tensor| -> Result<f64, TrainError> {
+            Ok(candle_nn::loss::mse(&mlp.forward_transformed(x)?, y)?.to_scalar::<f32>()? as f64)
+        };
+        let entry = EpochLog {
+            epoch,
+            train_mse: mse(&train_x, &train_y)?,
+            holdout_mse: holdout.as_ref().map(|(x, y)| mse(x, y)).transpose()?,
+        };
+        on_epoch(&entry);
+        log.push(entry);
+    }
+    Ok((mlp, log, steps))
+}
+
+fn targets(pairs: &[Pair]) -> candle_core::Result<Tensor> {
+    let flat: Vec<f32> = pairs.iter().flat_map(|p| p.action).collect();
+    Tensor::from_vec(flat, (pairs.len(), OUTPUT_DIM), &Device::Cpu)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pairs from a fixed random teacher y = tanh(A x), one pair per pose.
+    fn teacher_pairs(n: usize, seed: u64) -> Vec<Pair> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let a: Vec<f32> = (0..OUTPUT_DIM * INPUT_DIM)
+            .map(|_| rng.random_range(-0.5f32..0.5))
+            .collect();
+        (0..n)
+            .map(|i| {
+                let observation: [f32; INPUT_DIM] =
+                    std::array::from_fn(|_| rng.random_range(-1.0f32..1.0));
+                let action = std::array::from_fn(|r| {
+                    (0..INPUT_DIM)
+                        .map(|c| a[r * INPUT_DIM + c] * observation[c])
+                        .sum::<f32>()
+                        .tanh()
+                });
+                Pair {
+                    pose: i as u64,
+                    observation,
+                    action,
+                    reward: 95.0,
+                }
+            })
+            .collect()
+    }
+
+    fn quick(epochs: u32) -> TrainConfig {
+        TrainConfig {
+            epochs,
+            ..TrainConfig::default()
+        }
+    }
+
+    #[test]
+    fn training_drives_the_loss_down_on_a_teacher_mapping() {
+        let pairs = teacher_pairs(200, 1);
+        let t = train(&pairs, &quick(40), 7, |_| {}).unwrap();
+        let first = t.log[0];
+        let last = *t.log.last().unwrap();
+        assert!(
+            last.train_mse < 0.2 * first.train_mse,
+            "train {} -> {}",
+            first.train_mse,
+            last.train_mse
+        );
+        assert!(last.train_mse < 0.01, "final train MSE {}", last.train_mse);
+        let (h0, h1) = (first.holdout_mse.unwrap(), last.holdout_mse.unwrap());
+        assert!(
+            h1 < 0.3 * h0,
+            "held-out {h0} -> {h1}: the net generalises to unseen poses"
+        );
+        // 180 training pairs in batches of 8 → 23 steps per epoch.
+        assert_eq!(t.split.train.len(), 180);
+        assert_eq!(t.steps, 40 * 23);
+    }
+
+    #[test]
+    fn same_seed_gives_identical_weights_and_another_seed_does_not() {
+        let pairs = teacher_pairs(40, 2);
+        let run = |seed| {
+            train(&pairs, &quick(3), seed, |_| {})
+                .unwrap()
+                .mlp
+                .parameters()
+                .unwrap()
+        };
+        let a = run(5);
+        assert_eq!(a, run(5));
+        assert_ne!(a, run(6));
+    }
+
+    #[test]
+    fn training_in_a_busy_two_thread_pool_gives_the_same_bits() {
+        let pairs = teacher_pairs(40, 3);
+        let alone = train(&pairs, &quick(3), 1, |_| {})
+            .unwrap()
+            .mlp
+            .parameters()
+            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let in_pool = pool.install(|| {
+            train(&pairs, &quick(3), 1, |_| {})
+                .unwrap()
+                .mlp
+                .parameters()
+                .unwrap()
+        });
+        assert_eq!(alone, in_pool);
+    }
+
+    #[test]
+    fn the_split_holds_out_whole_poses_deterministically() {
+        let mut pairs = teacher_pairs(20, 4);
+        for (i, p) in pairs.iter_mut().enumerate() {
+            p.pose = (i / 2) as u64; // two pairs per pose, ten poses
+        }
+        let s = split_by_pose(&pairs, 0.2, &mut ChaCha8Rng::seed_from_u64(9));
+        assert_eq!(s.holdout_poses.len(), 2);
+        assert_eq!(s.holdout.len(), 4);
+        assert_eq!(s.train.len(), 16);
+        assert_eq!(s.train_poses, 8);
+        assert!(s.train.iter().all(|p| !s.holdout_poses.contains(&p.pose)));
+        assert_eq!(
+            s,
+            split_by_pose(&pairs, 0.2, &mut ChaCha8Rng::seed_from_u64(9))
+        );
+        let none = split_by_pose(&pairs, 0.0, &mut ChaCha8Rng::seed_from_u64(9));
+        assert!(none.holdout.is_empty() && none.train.len() == 20);
+        // A tiny fraction still holds out one pose, and never every pose.
+        assert_eq!(
+            split_by_pose(&pairs, 0.01, &mut ChaCha8Rng::seed_from_u64(9))
+                .holdout_poses
+                .len(),
+            1
+        );
+        assert_eq!(
+            split_by_pose(&pairs[..2], 0.9, &mut ChaCha8Rng::seed_from_u64(9))
+                .holdout_poses
+                .len(),
+            0
+        );
+    }
+
+    #[test]
+    fn too_few_pairs_is_an_error_naming_the_count_and_the_filter() {
+        let pairs = teacher_pairs(2, 5);
+        let e = train(&pairs, &quick(1), 1, |_| {}).unwrap_err().to_string();
+        assert!(
+            e.contains("only 1 training pair(s)") && e.contains("reward > 90"),
+            "{e}"
+        );
+        let cfg = TrainConfig {
+            holdout_fraction: 0.0,
+            best_per_pose: true,
+            ..quick(1)
+        };
+        let e = train(&pairs[..1], &cfg, 1, |_| {}).unwrap_err().to_string();
+        assert!(e.contains("only 1") && e.contains("best per pose"), "{e}");
+        assert!(
+            train(
+                &pairs,
+                &TrainConfig {
+                    holdout_fraction: 0.0,
+                    ..quick(1)
+                },
+                1,
+                |_| {}
+            )
+            .is_ok()
+        );
+    }
+
+    #[test]
+    fn bad_pairs_and_bad_configs_are_refused() {
+        let mut pairs = teacher_pairs(4, 6);
+        pairs[2].observation[3] = f32::NAN;
+        let e = train(&pairs, &quick(1), 1, |_| {}).unwrap_err().to_string();
+        assert!(e.contains("pair 2") && e.contains("observation[3]"), "{e}");
+        pairs[2].observation[3] = 0.0;
+        pairs[1].action[0] = 1.5;
+        assert!(
+            train(&pairs, &quick(1), 1, |_| {})
+                .unwrap_err()
+                .to_string()
+                .contains("action[0]")
+        );
+        for (cfg, field) in [
+            (
+                TrainConfig {
+                    epochs: 0,
+                    ..TrainConfig::default()
+                },
+                "epochs",
+            ),
+            (
+                TrainConfig {
+                    batch_size: 0,
+                    ..TrainConfig::default()
+                },
+                "batch_size",
+            ),
+            (
+                TrainConfig {
+                    learning_rate: -1.0,
+                    ..TrainConfig::default()
+                },
+                "learning_rate",
+            ),
+            (
+                TrainConfig {
+                    beta2: 1.0,
+                    ..TrainConfig::default()
+                },
+                "beta2",
+            ),
+            (
+                TrainConfig {
+                    epsilon: 0.0,
+                    ..TrainConfig::default()
+                },
+                "epsilon",
+            ),
+            (
+                TrainConfig {
+                    min_reward: f32::NAN,
+                    ..TrainConfig::default()
+                },
+                "min_reward",
+            ),
+            (
+                TrainConfig {
+                    holdout_fraction: 1.0,
+                    ..TrainConfig::default()
+                },
+                "holdout_fraction",
+            ),
+        ] {
+            let e = cfg.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
+    }
+
+    #[test]
+    fn standardised_training_stores_the_training_statistics() {
+        let mut pairs = teacher_pairs(30, 8);
+        for p in &mut pairs {
+            p.observation[0] = p.observation[0] * 0.1 + 3.0; // far from zero, narrow
+        }
+        let cfg = TrainConfig {
+            standardise: true,
+            holdout_fraction: 0.0,
+            ..quick(2)
+        };
+        let t = train(&pairs, &cfg, 1, |_| {}).unwrap();
+        let InputNormalisation::Standardise { mean, std } = t.mlp.input() else {
+            panic!("standardised")
+        };
+        assert!(
+            (mean[0] - 3.0).abs() < 0.05 && std[0] < 0.1,
+            "{mean:?} {std:?}"
+        );
+    }
+}
