@@ -1,7 +1,8 @@
-//! Task-level convergence (physics.md section 6 item 9): over 40 fixed random actions, the covered-point counts at
-//! N and 2N substeps (drop and rollout both simulated at that substep count, from the same pre-drop state) differ by
-//! no more than the chaos floor: the same comparison at N substeps between the exact start and a start whose every
-//! vertex was moved 1 mm in a random direction before the drop.
+//! Task-level convergence (physics.md section 6 item 9): over 40 fixed random actions, the covered-point counts of
+//! rollouts at N and at 2N substeps (`physics.substeps`, from the same dropped blanket) differ by no more than the
+//! chaos floor: the same comparison at N substeps between the exact start and a start whose every vertex was moved
+//! 1 mm in a random direction before the drop. The drop itself runs at `physics.drop_substeps` (12) in all three,
+//! since it is simulated once per pose and shared by all of that pose's rollouts.
 
 use bedding_tests::random_actions;
 use human::Target;
@@ -30,8 +31,11 @@ fn covered_counts_converge_with_substeps_within_the_chaos_floor() {
         Scene::build(&config, SceneSpec::new(Target::LowerLegs), 21).expect("scene builds")
     };
     let actions = random_actions(40, 2024);
-    let at_n = covered_counts(&build(n, 0.0), &actions);
-    let at_2n = covered_counts(&build(2 * n, 0.0), &actions);
+    let base = build(n, 0.0);
+    let at_n = covered_counts(&base, &actions);
+    let mut fine = base.clone();
+    fine.config.physics.substeps = 2 * n;
+    let at_2n = covered_counts(&fine, &actions);
     let at_n_jitter = covered_counts(&build(n, 0.001), &actions);
     let total = 1775.0;
     let substep_diff = mean_abs_diff(&at_n, &at_2n);

@@ -10,6 +10,7 @@ mod commands;
 pub mod config;
 mod datafile;
 pub mod io;
+pub mod plot;
 pub mod render;
 pub mod replay;
 

@@ -13,11 +13,11 @@ use thiserror::Error;
 pub struct ClothParams {
     /// Mass per unit area of the sheet in kg/m^2 (default 0.3).
     pub area_density_kg_m2: f32,
-    /// XPBD compliance alpha of the structural x and y edges in m/N (default 0.01).
+    /// XPBD compliance alpha of the structural x and y edges in m/N (default 0.05).
     pub stretch_compliance_m_per_n: f32,
-    /// XPBD compliance alpha of both shear diagonals of every cell in m/N (default 0.01).
+    /// XPBD compliance alpha of both shear diagonals of every cell in m/N (default 0.05).
     pub shear_compliance_m_per_n: f32,
-    /// XPBD compliance alpha of the skip-one "bending" distance constraints in m/N (default 1e-4).
+    /// XPBD compliance alpha of the skip-one "bending" distance constraints in m/N (default 0.01).
     pub bend_compliance_m_per_n: f32,
     /// Global linear velocity damping c in 1/s, applied as v *= max(0, 1 - c dt) per substep (default 1.0).
     pub damping_per_s: f32,
@@ -36,10 +36,14 @@ impl Default for ClothParams {
         ClothParams {
             // Hospital fleece blankets are ~300 g/m^2 (physics.md 3.3).
             area_density_kg_m2: 0.3,
-            // "stiff" preset of physics.md 3.3: task outcome converged to the chaos floor at 10 substeps.
-            stretch_compliance_m_per_n: 0.01,
-            shear_compliance_m_per_n: 0.01,
-            bend_compliance_m_per_n: 1e-4,
+            // Chosen by the task-level convergence test (docs/PHYSICS.md): physics.md's "stiff" preset (0.01, 0.01,
+            // 1e-4) is solver-limited at 6 substeps (its bending constraints are stiffer than one Gauss-Seidel pass
+            // can enforce, so the material changes with the substep count: covered counts at 6 and 12 substeps
+            // differed by 2.5x the chaos floor), while an all-soft sheet (alpha = 1) springs back like rubber after
+            // a pull. 0.05 / 0.01 folds like a blanket and converges within the chaos floor at 6 substeps.
+            stretch_compliance_m_per_n: 0.05,
+            shear_compliance_m_per_n: 0.05,
+            bend_compliance_m_per_n: 0.01,
             // ~ normal-direction air drag of a 0.3 kg/m^2 sheet at 0.5 m/s; settles the drop (physics.md 0).
             damping_per_s: 1.0,
             // The paper's frictionCoeff.

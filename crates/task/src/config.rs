@@ -78,6 +78,10 @@ pub struct PhysicsConfig {
     /// XPBD substeps per control step (default: 6, i.e. 1.67 ms substeps). The convergence test compares N with
     /// 2N and holds the difference within the chaos floor (physics.md 6 item 9).
     pub substeps: u32,
+    /// XPBD substeps per control step during the blanket drop (default: 12). The drop is simulated once per pose
+    /// and shared by every rollout of that pose, so it can afford finer steps: at 6 substeps the settled blanket
+    /// differs from the 24-substep one by 4.5 mm on average, at 12 by about half that.
+    pub drop_substeps: u32,
 }
 
 impl Default for PhysicsConfig {
@@ -85,6 +89,7 @@ impl Default for PhysicsConfig {
         PhysicsConfig {
             control_step_s: 0.01,
             substeps: 6,
+            drop_substeps: 12,
         }
     }
 }
@@ -209,6 +214,12 @@ impl TaskConfig {
                     "must be between 1 and {MAX_SUBSTEPS}, got {}",
                     self.physics.substeps
                 ),
+            ));
+        }
+        if self.physics.drop_substeps == 0 || self.physics.drop_substeps > MAX_SUBSTEPS {
+            return Err(ConfigError::new(
+                "physics.drop_substeps",
+                format!("must be between 1 and {MAX_SUBSTEPS}, got {}", self.physics.drop_substeps),
             ));
         }
         if self.grid.n_x < 2 || self.grid.n_y < 2 {

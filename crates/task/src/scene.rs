@@ -216,7 +216,7 @@ impl Scene {
                     &config.cloth,
                     None,
                     dt,
-                    config.physics.substeps,
+                    config.physics.drop_substeps,
                 )
                 .map_err(|d| SceneError::DropDiverged {
                     step: steps,
