@@ -12,7 +12,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use policy::data::{Header, RolloutRecord};
+use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 
 /// An open, locked collection file positioned for appending.
 pub struct CollectFile {
@@ -282,6 +282,21 @@ pub fn read_complete(path: &Path) -> Result<Complete> {
     let header = parsed
         .header
         .with_context(|| format!("{}: empty file, no collection header", path.display()))?;
+    // Records of another layout must not be read as this one's.
+    if header.format != COLLECT_FORMAT {
+        bail!(
+            "{}: format {:?}, not a bedding collection ({COLLECT_FORMAT:?})",
+            path.display(),
+            header.format
+        );
+    }
+    if header.format_version != COLLECT_FORMAT_VERSION {
+        bail!(
+            "{}: collection format version {}, this bedding reads version {COLLECT_FORMAT_VERSION}: collect it again with this version",
+            path.display(),
+            header.format_version
+        );
+    }
     let header_line =
         String::from_utf8_lossy(&bytes[..parsed.header_end as usize - 1]).into_owned();
     Ok(Complete {

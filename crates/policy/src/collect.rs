@@ -220,9 +220,12 @@ impl Plan {
     }
 }
 
+/// Largest CMA-ES population [`CollectConfig::validate`] accepts (the 4-D default is 8).
+pub const MAX_POPULATION: u32 = 10_000;
+
 impl CollectConfig {
-    /// Rejects a non-finite threshold, a zero rollout allowance, a population below 3, a non-positive σ0 and a
-    /// start mean outside [-1, 1]^4.
+    /// Rejects a non-finite threshold, a zero rollout allowance, a population below 3 or above
+    /// [`MAX_POPULATION`], a non-positive σ0 and a start mean outside [-1, 1]^4.
     pub fn validate(&self) -> Result<(), CollectError> {
         let bad = |m: String| Err(CollectError::InvalidConfig(m));
         if !self.reward_threshold.is_finite() {
@@ -237,6 +240,13 @@ impl CollectConfig {
         if self.population < 3 {
             return bad(format!(
                 "collect.population must be at least 3, got {}",
+                self.population
+            ));
+        }
+        // A larger generation would allocate gigabytes in CMA-ES before the first rollout (λ = 4e9 asks for 32 GB).
+        if self.population > MAX_POPULATION {
+            return bad(format!(
+                "collect.population must be at most {MAX_POPULATION}, got {}",
                 self.population
             ));
         }

@@ -4,10 +4,16 @@
 //! `--rollouts B` collects the first ⌊B/λ⌋ generations in pose order (the last pose may be cut at a generation
 //! boundary); `--poses P` collects poses 0..P, each to its own stop, and is the only plan that can be sharded
 //! (`--shard K/N` takes poses K, K+N, ...; `bedding merge` of all N shards equals the unsharded file).
+//!
+//! SIGINT (Ctrl-C) or SIGTERM stops the run after the generation in progress is written: the file holds whole
+//! generations, a one-line message on stderr says how to resume, and the exit code is 130 (SIGINT) or 143
+//! (SIGTERM). A second signal of the same kind exits at once with that code (`--resume` drops a torn last line).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
@@ -50,6 +56,68 @@ pub struct CollectArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// SIGINT (Ctrl-C) and SIGTERM seen during a collection: the run stops after the generation in progress is
+/// written, so the file holds whole generations and `--resume` continues it.
+struct StopFlags {
+    interrupt: Arc<AtomicBool>,
+    terminate: Arc<AtomicBool>,
+}
+
+/// Why a collection stopped early: the signal's name and the conventional exit code 128 + signal number.
+#[derive(Debug)]
+struct Interrupted {
+    signal: &'static str,
+    exit_code: u8,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted by {}", self.signal)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+impl StopFlags {
+    /// Installs the handlers (safe `signal_hook::flag` API). A second signal of the same kind while a generation
+    /// finishes exits at once with the same code; the file then ends at a generation boundary or in a torn line,
+    /// which `--resume` drops.
+    fn register() -> Result<StopFlags> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let flags = StopFlags {
+            interrupt: Arc::new(AtomicBool::new(false)),
+            terminate: Arc::new(AtomicBool::new(false)),
+        };
+        for (signal, flag, code) in [
+            (SIGINT, &flags.interrupt, 130),
+            (SIGTERM, &flags.terminate, 143),
+        ] {
+            // Order matters: the conditional exit sees the flag before this signal sets it.
+            signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(flag))
+                .and_then(|_| signal_hook::flag::register(signal, Arc::clone(flag)))
+                .map_err(|e| anyhow::anyhow!("cannot install the signal handlers: {e}"))?;
+        }
+        Ok(flags)
+    }
+
+    /// The signal seen so far, if any.
+    fn raised(&self) -> Option<Interrupted> {
+        if self.terminate.load(Ordering::SeqCst) {
+            Some(Interrupted {
+                signal: "SIGTERM",
+                exit_code: 143,
+            })
+        } else if self.interrupt.load(Ordering::SeqCst) {
+            Some(Interrupted {
+                signal: "SIGINT",
+                exit_code: 130,
+            })
+        } else {
+            None
+        }
+    }
 }
 
 /// Parses `K/N` with 0 <= K < N.
@@ -120,8 +188,10 @@ pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<
         ))
     });
     let population = config.collect.population as usize;
+    let stop = StopFlags::register()?;
     let opened = CollectFile::open(&out, &header, args.resume, population)?;
     let mut file = opened.file;
+    let mut stored_rollouts = opened.records.len() as u64;
 
     let progress = progress_bar(args.quiet, &plan, &config, opened.records.len() as u64);
     let spec = SceneSpec {
@@ -139,6 +209,11 @@ pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<
         &opened.records,
         |g| {
             file.append(g.records)?;
+            stored_rollouts += g.records.len() as u64;
+            // Between generations: the file now ends at a generation boundary.
+            if let Some(signal) = stop.raised() {
+                return Err(anyhow::Error::new(signal));
+            }
             if let Some(pb) = &progress {
                 match plan.limit {
                     Limit::Rollouts(_) => pb.set_position(g.rollouts_done),
@@ -161,7 +236,16 @@ pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<
     let summary = match result {
         Ok(s) => s,
         Err(CollectFailure::Collect(e)) => bail!("{}: {e}", out.display()),
-        Err(CollectFailure::Callback(e)) => return Err(e),
+        Err(CollectFailure::Callback(e)) => match e.downcast::<Interrupted>() {
+            Ok(signal) => {
+                eprintln!(
+                    "{signal}: {} holds {stored_rollouts} rollouts in whole generations; run the same command with --resume to continue",
+                    out.display()
+                );
+                return Ok(ExitCode::from(signal.exit_code));
+            }
+            Err(e) => return Err(e),
+        },
     };
     let rate = summary.rollouts_simulated as f64 / wall.as_secs_f64().max(1e-9);
     let median = summary.median_best_reward();
