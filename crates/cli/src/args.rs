@@ -5,11 +5,15 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 use crate::commands::act::ActArgs;
+use crate::commands::bench::BenchArgs;
 use crate::commands::collect::CollectArgs;
 use crate::commands::eval::EvalArgs;
+use crate::commands::export::ExportArgs;
 use crate::commands::merge::MergeArgs;
+use crate::commands::plot::PlotArgs;
+use crate::commands::reproduce::ReproduceArgs;
 use crate::commands::sim::SimArgs;
-use crate::commands::train::TrainArgs;
+use crate::commands::train_ppo::TrainCli;
 
 /// bedding: simulate and learn robotic blanket uncovering (a re-implementation of "Bodies Uncovered", RA-L 2022).
 #[derive(Debug, Parser)]
@@ -43,10 +47,19 @@ pub enum Command {
     Collect(CollectArgs),
     /// Join the shard files of one collection plan in pose order.
     Merge(MergeArgs),
-    /// Train the supervised policy (12-32-32-4 MLP) on a collection file; writes a .safetensors model.
-    Train(TrainArgs),
+    /// Train the supervised policy (12-32-32-4 MLP) on a collection file, or PPO (--algo ppo) on fresh poses;
+    /// writes a .safetensors model.
+    Train(TrainCli),
     /// Evaluate a model (or the random floor or the CMA-ES oracle) over seeded poses.
     Eval(EvalArgs),
     /// A model's grasp and release points in metres for one observed pose (for a real robot).
     Act(ActArgs),
+    /// Draw a PNG figure of a collection (.jsonl), a training log (.csv) or an eval report (eval --json).
+    Plot(PlotArgs),
+    /// The paper's pipeline for its six targets (collect, train, evaluate with bounds) into DIR/RESULTS.md.
+    Reproduce(ReproduceArgs),
+    /// Time scene, rollout, step, substep, coverage, throughput and resolution cost on this machine (medians).
+    Bench(BenchArgs),
+    /// Write the bench scene (mattress, capsules, blanket, body points, actions) as JSON and OBJ for peer simulators.
+    Export(ExportArgs),
 }

@@ -23,12 +23,15 @@ use task::{Action, Counts, Metrics, Outcome, Reward, Scene, SceneSpec, TaskConfi
 use crate::collect::{CollectConfig, PoseRun};
 use crate::data::{RolloutRecord, pose_seed};
 use crate::model::Model;
+use crate::ppo::PpoModel;
 
 /// XOR-ed into the master seed before deriving evaluation pose seeds ("evalpose" in ASCII), so they differ from
 /// the collection's `pose_seed(seed, k)`.
 pub const EVAL_POSE_SALT: u64 = 0x6576_616c_706f_7365;
 /// ChaCha8 stream of the random policy's draws (the scene uses streams 1-3 and CMA-ES stream 4 of a pose seed).
 pub const STREAM_RANDOM_POLICY: u64 = 5;
+/// ChaCha8 stream of a sampled PPO action's noise.
+pub const STREAM_PPO_SAMPLE: u64 = 6;
 
 /// The scene seed of evaluation episode `k` under master seed `seed`.
 pub fn eval_pose_seed(seed: u64, k: u64) -> u64 {
@@ -75,6 +78,14 @@ impl EvalConfig {
 pub enum EvalPolicy<'a> {
     /// A trained model's deterministic action.
     Model(&'a Model),
+    /// A PPO actor: its squashed mean action, or with `sample` a draw from the episode's own ChaCha8 stream
+    /// ([`STREAM_PPO_SAMPLE`]), as the reference's RLlib `compute_action` (reference.md §12).
+    Ppo {
+        /// The model.
+        model: &'a PpoModel,
+        /// Sample the action instead of taking the mean.
+        sample: bool,
+    },
     /// Uniform random actions (the floor).
     Random,
     /// Per-pose CMA-ES with this budget (the ceiling).
@@ -86,6 +97,8 @@ impl EvalPolicy<'_> {
     pub fn name(&self) -> &'static str {
         match self {
             EvalPolicy::Model(_) => "model",
+            EvalPolicy::Ppo { sample: false, .. } => "ppo",
+            EvalPolicy::Ppo { sample: true, .. } => "ppo-sampled",
             EvalPolicy::Random => "random",
             EvalPolicy::Oracle(_) => "oracle",
         }
@@ -260,6 +273,17 @@ fn episode(
             let action = model
                 .act(&scene.observation)
                 .map_err(|e| policy_error(e.to_string()))?;
+            Ok(single(action))
+        }
+        EvalPolicy::Ppo { model, sample } => {
+            let action = if sample {
+                let mut rng = ChaCha8Rng::seed_from_u64(ps);
+                rng.set_stream(STREAM_PPO_SAMPLE);
+                model.act_sampled(&scene.observation, &mut rng)
+            } else {
+                model.act(&scene.observation)
+            }
+            .map_err(|e| policy_error(e.to_string()))?;
             Ok(single(action))
         }
         EvalPolicy::Random => {

@@ -6,6 +6,7 @@
 //! - [`evaluate`]: seeded evaluation of a policy (model, random, CMA-ES oracle) over fresh poses.
 //! - [`mlp`]: the 12-32-32-4 policy network on candle.
 //! - [`model`]: model files (safetensors with bedding metadata) and observation checks.
+//! - [`ppo`]: PPO for one-step episodes (Gaussian actor, critic, clipped surrogate, adaptive KL) and its model files.
 //! - [`supervised`]: supervised training of the network on collected pairs.
 //!
 //! Every routine is deterministic: randomness comes only from the `rand::Rng` or seed the caller passes in, so
@@ -19,4 +20,5 @@ pub mod data;
 pub mod evaluate;
 pub mod mlp;
 pub mod model;
+pub mod ppo;
 pub mod supervised;

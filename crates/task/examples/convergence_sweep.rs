@@ -36,10 +36,15 @@ fn main() {
     config.physics.substeps = n;
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let actions: Vec<Action> = (0..40)
-        .map(|_| Action::new([0; 4].map(|_: i32| rng.random_range(-1.0f32..=1.0))).expect("in range"))
+        .map(|_| {
+            Action::new([0; 4].map(|_: i32| rng.random_range(-1.0f32..=1.0))).expect("in range")
+        })
         .collect();
     let counts = |s: &Scene| -> Vec<f32> {
-        actions.par_iter().map(|a| rollout(s, a).covered.iter().filter(|&&c| c).count() as f32).collect()
+        actions
+            .par_iter()
+            .map(|a| rollout(s, a).covered.iter().filter(|&&c| c).count() as f32)
+            .collect()
     };
     let (mut sum_diff, mut sum_floor) = (0.0, 0.0);
     for seed in [21u64, 22, 23] {

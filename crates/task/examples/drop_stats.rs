@@ -9,20 +9,28 @@ use task::{Scene, SceneSpec, TaskConfig, coverage};
 
 fn main() {
     let config = TaskConfig::default();
-    println!("| seed | control steps | x footprint (m) | y footprint (m) | z range (m) | strain mean / median / p95 / max | mattress covered | non-head covered | head uncovered |");
+    println!(
+        "| seed | control steps | x footprint (m) | y footprint (m) | z range (m) | strain mean / median / p95 / max | mattress covered | non-head covered | head uncovered |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|");
     for seed in [1u64, 2, 3] {
-        let s = Scene::build(&config, SceneSpec::new(human::Target::LowerLegs), seed).expect("scene builds");
+        let s = Scene::build(&config, SceneSpec::new(human::Target::LowerLegs), seed)
+            .expect("scene builds");
         let p = &s.cloth.positions;
         let lo = p.iter().fold(Vec3::splat(f32::INFINITY), |a, v| a.min(*v));
-        let hi = p.iter().fold(Vec3::splat(f32::NEG_INFINITY), |a, v| a.max(*v));
+        let hi = p
+            .iter()
+            .fold(Vec3::splat(f32::NEG_INFINITY), |a, v| a.max(*v));
         let mut strain = s.mesh.edge_strain(&s.cloth);
         strain.sort_by(f32::total_cmp);
         let q = |f: f32| 100.0 * strain[((strain.len() - 1) as f32 * f) as usize];
         let mean = 100.0 * strain.iter().sum::<f32>() / strain.len() as f32;
         // The reference's measure: a 45 x 106 grid of mattress-top points under the 2.8 cm test.
         let grid: Vec<Vec3> = (0..45)
-            .flat_map(|i| (0..106).map(move |j| Vec3::new(-0.44 + 0.02 * i as f32, -1.05 + 0.02 * j as f32, 0.58)))
+            .flat_map(|i| {
+                (0..106)
+                    .map(move |j| Vec3::new(-0.44 + 0.02 * i as f32, -1.05 + 0.02 * j as f32, 0.58))
+            })
             .collect();
         let covered = coverage::covered_points(&grid, p, 0.028);
         let frac = covered.iter().filter(|&&c| c).count() as f32 / covered.len() as f32;

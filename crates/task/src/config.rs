@@ -219,7 +219,10 @@ impl TaskConfig {
         if self.physics.drop_substeps == 0 || self.physics.drop_substeps > MAX_SUBSTEPS {
             return Err(ConfigError::new(
                 "physics.drop_substeps",
-                format!("must be between 1 and {MAX_SUBSTEPS}, got {}", self.physics.drop_substeps),
+                format!(
+                    "must be between 1 and {MAX_SUBSTEPS}, got {}",
+                    self.physics.drop_substeps
+                ),
             ));
         }
         if self.grid.n_x < 2 || self.grid.n_y < 2 {

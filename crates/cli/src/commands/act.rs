@@ -23,6 +23,9 @@ pub struct ActArgs {
     /// Refuse the model unless it was trained for this target.
     #[arg(long)]
     pub target: Option<String>,
+    /// For a PPO model, sample the action (seeded by --seed) instead of the mean.
+    #[arg(long)]
+    pub sample: bool,
 }
 
 /// Reads and checks a model file; with `target`, also refuses a model of another target.
@@ -43,14 +46,14 @@ pub fn load_model(path: &Path, target: Option<&str>) -> Result<Model> {
 /// Runs `bedding act`.
 pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode> {
     let observation = parse_observation(&args.obs).map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
-    let model = load_model(&args.model, args.target.as_deref())?;
-    let action = model.act(&observation)?;
+    let model = super::train_ppo::LoadedModel::load(&args.model, args.target.as_deref())?;
+    let action = model.act(&observation, args.sample, config.seed)?;
     let grasp = action.grasp_m(&config.bed);
     let release = action.release_m(&config.bed);
     if json_output {
         let v = json!({
             "model": args.model.display().to_string(),
-            "target": model.metadata().target,
+            "target": model.target(),
             "observation": observation.0,
             "action": action.unit(),
             "grasp_m": grasp,
@@ -59,11 +62,7 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
         println!("{v}");
     } else {
         let u = action.unit();
-        println!(
-            "policy {} ({})",
-            args.model.display(),
-            model.metadata().target
-        );
+        println!("policy {} ({})", args.model.display(), model.target());
         println!("  grasp    x {:+.4} m, y {:+.4} m", grasp[0], grasp[1]);
         println!("  release  x {:+.4} m, y {:+.4} m", release[0], release[1]);
         println!(

@@ -50,6 +50,9 @@ pub struct EvalArgs {
     /// Oracle budget per pose, rollouts (counted in whole generations of 8; the collection's 300).
     #[arg(long, default_value_t = 300)]
     pub oracle_rollouts: u32,
+    /// For a PPO model, sample the action (as the reference's RLlib evaluation) instead of the mean.
+    #[arg(long)]
+    pub sample: bool,
 }
 
 /// Runs `bedding eval`.
@@ -71,9 +74,10 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         (PolicyArg::Model, None) => {
             anyhow::bail!("--policy model needs --model MODEL (or use --policy random|oracle)")
         }
-        (PolicyArg::Model, Some(path)) => {
-            Some(super::act::load_model(path, args.target.as_deref())?)
-        }
+        (PolicyArg::Model, Some(path)) => Some(super::train_ppo::LoadedModel::load(
+            path,
+            args.target.as_deref(),
+        )?),
         (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
         (_, None) => {
             if let Some(t) = &args.target {
@@ -88,10 +92,13 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         }
     };
     let (policy, target) = match (&model, args.policy) {
-        (Some(m), _) => (EvalPolicy::Model(m), m.metadata().target),
+        (Some(m), _) => (m.eval_policy(args.sample)?, m.target()),
         (None, PolicyArg::Oracle) => (EvalPolicy::Oracle(&collect), config.target),
         (None, _) => (EvalPolicy::Random, config.target),
     };
+    if args.sample && model.is_none() {
+        anyhow::bail!("--sample needs --policy model with a PPO model");
+    }
     let bar = if json_output {
         ProgressBar::hidden()
     } else {

@@ -1,11 +1,16 @@
 //! One module per subcommand.
 
 pub mod act;
+pub mod bench;
 pub mod collect;
 pub mod eval;
+pub mod export;
 pub mod merge;
+pub mod plot;
+pub mod reproduce;
 pub mod sim;
 pub mod train;
+pub mod train_ppo;
 
 use std::process::ExitCode;
 
@@ -36,9 +41,15 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
         Command::Sim(sim) => sim::run(config, &sim, args.json),
         Command::Collect(c) => collect::run(config, &c, args.json),
         Command::Merge(m) => merge::run(&m, args.json),
-        Command::Train(t) => train::run(config, &t, args.json),
+        Command::Train(t) => train_ppo::dispatch(config, &t, args.json),
         Command::Eval(e) => eval::run(config, &e, args.json),
         Command::Act(a) => act::run(config, &a, args.json),
+        Command::Plot(p) => plot::run(&p, args.json),
+        Command::Reproduce(r) => {
+            reproduce::run(config, &r, args.config.as_deref(), args.seed, args.json)
+        }
+        Command::Bench(b) => bench::run(config, &b, args.json),
+        Command::Export(x) => export::run(config, &x, args.json),
         Command::Config => {
             print!("{}", Config::default_toml());
             Ok(ExitCode::SUCCESS)

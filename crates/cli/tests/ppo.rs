@@ -1,0 +1,209 @@
+//! `bedding train --algo ppo` end to end on a coarse blanket: log, checkpoint, model; `--resume` continues
+//! bit-identically; `bedding eval` and `bedding act` run the PPO model (mean and `--sample`).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bedding(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> serde_json::Value {
+    let out = bedding(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bedding-ppo-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A coarse configuration (a 20 x 27 blanket, 3 substeps) so the test runs in seconds.
+fn cheap_config(d: &Path) -> PathBuf {
+    let p = d.join("cheap.toml");
+    std::fs::write(
+        &p,
+        "[physics]\nsubsteps = 3\n\n[grid]\nn_x = 20\nn_y = 27\n",
+    )
+    .unwrap();
+    p
+}
+
+fn train(config: &Path, out: &Path, rollouts: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "--json",
+        "--seed",
+        "3",
+        "--config",
+        config.to_str().unwrap(),
+        "train",
+        "--algo",
+        "ppo",
+        "--target",
+        "both-lower-legs",
+        "--preset",
+        "tuned",
+        "--batch-rollouts",
+        "4",
+        "--ppo-epochs",
+        "3",
+        "--checkpoint-every",
+        "1",
+        "--rollouts",
+        rollouts,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+#[test]
+fn ppo_trains_logs_checkpoints_resumes_and_its_model_evaluates_and_acts() {
+    let d = dir("e2e");
+    let config = cheap_config(&d);
+    // Straight through: 3 iterations of 4 rollouts.
+    let full = d.join("full.safetensors");
+    let v = train(&config, &full, "12", &[]);
+    assert_eq!(v["iterations"], 3);
+    assert_eq!(v["rollouts"], 12);
+    let log = std::fs::read_to_string(d.join("full.train.csv")).unwrap();
+    let lines: Vec<&str> = log.lines().collect();
+    assert!(lines[0].starts_with(
+        "iteration,rollouts,mean_reward,mean_f1,policy_std,approx_kl,clip_fraction,value_loss,explained_variance"
+    ));
+    assert_eq!(lines.len(), 4, "{log}");
+    let f1: f64 = lines[3].split(',').nth(3).unwrap().parse().unwrap();
+    assert!((0.0..=1.0).contains(&f1), "{log}");
+    assert!(d.join("full.ckpt.json").exists());
+
+    // Interrupted after 2 iterations, then resumed to 3: the same model bytes.
+    let part = d.join("part.safetensors");
+    train(&config, &part, "8", &[]);
+    let resumed = train(&config, &part, "12", &["--resume"]);
+    assert_eq!(resumed["rollouts"], 12);
+    assert_eq!(
+        std::fs::read(&full).unwrap(),
+        std::fs::read(&part).unwrap(),
+        "resume continues bit-identically"
+    );
+    // A resume with other settings is refused in one line.
+    let out = bedding(&[
+        "--seed",
+        "4",
+        "--config",
+        config.to_str().unwrap(),
+        "train",
+        "--algo",
+        "ppo",
+        "--target",
+        "both-lower-legs",
+        "--batch-rollouts",
+        "4",
+        "--ppo-epochs",
+        "3",
+        "--rollouts",
+        "16",
+        "--out",
+        part.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("seed 3, not 4"));
+
+    // eval: deterministic mean, then the sampled policy; both seeded.
+    let eval = |extra: &[&str]| {
+        let mut a = vec![
+            "--json",
+            "--config",
+            config.to_str().unwrap(),
+            "eval",
+            "--model",
+            full.to_str().unwrap(),
+            "--episodes",
+            "2",
+        ];
+        a.extend_from_slice(extra);
+        let mut v = ok(&a);
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    let mean = eval(&[]);
+    assert_eq!(mean["policy"], "ppo");
+    assert_eq!(mean["target"], "lower-legs");
+    assert_eq!(mean, eval(&[]), "the same seed gives the same table");
+    let sampled = eval(&["--sample"]);
+    assert_eq!(sampled["policy"], "ppo-sampled");
+    assert_ne!(
+        mean["episode_results"][0]["action"],
+        sampled["episode_results"][0]["action"]
+    );
+
+    // act: the mean action is tanh of the mean, inside the box; --sample differs and is seeded.
+    let obs = "0.1,0.4,3.0,-0.1,0.4,3.1,0.2,-0.3,1.5,-0.2,-0.3,-1.5";
+    let act = |extra: &[&str]| {
+        let mut a = vec![
+            "--json",
+            "act",
+            "--model",
+            full.to_str().unwrap(),
+            "--obs",
+            obs,
+        ];
+        a.extend_from_slice(extra);
+        ok(&a)["action"].clone()
+    };
+    let m = act(&[]);
+    assert!(
+        m.as_array()
+            .unwrap()
+            .iter()
+            .all(|x| x.as_f64().unwrap().abs() < 1.0)
+    );
+    assert_eq!(act(&["--sample"]), act(&["--sample"]));
+    assert_ne!(act(&["--sample"]), m);
+    // A wrong target is refused.
+    let out = bedding(&[
+        "act",
+        "--model",
+        full.to_str().unwrap(),
+        "--obs",
+        obs,
+        "--target",
+        "left-arm",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not left-arm")
+            || String::from_utf8_lossy(&out.stderr).contains("not LeftArm"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn ppo_flags_are_checked_before_any_rollout() {
+    let out = bedding(&["train", "--algo", "ppo", "--data", "x.jsonl"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--data is only used with --algo mlp"));
+    let out = bedding(&["train", "--algo", "ppo", "--batch-rollouts", "1"]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--batch-rollouts"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = bedding(&["train"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--algo mlp needs --data"));
+}
