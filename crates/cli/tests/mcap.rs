@@ -484,3 +484,75 @@ fn bedding_sim_writes_an_mcap_file() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("does not exist"));
 }
+
+#[test]
+fn bedding_eval_writes_one_mcap_replay_per_recorded_episode() {
+    let dir = std::env::temp_dir().join(format!("bedding-mcap-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("cheap.toml");
+    std::fs::write(
+        &config,
+        "[physics]\nsubsteps = 2\n\n[grid]\nn_x = 20\nn_y = 27\n",
+    )
+    .unwrap();
+    let path = dir.join("eval.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(["--json", "--config"])
+        .arg(&config)
+        .args([
+            "eval",
+            "--policy",
+            "random",
+            "--target",
+            "legs",
+            "--episodes",
+            "3",
+            "--mcap-episodes",
+            "2",
+            "--mcap",
+        ])
+        .arg(&path)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for k in 0..2 {
+        let bytes = std::fs::read(dir.join(format!("eval-ep{k}.mcap")))
+            .expect("one file per recorded episode");
+        assert_eq!(&bytes[..8], b"\x89MCAP0\r\n", "MCAP magic");
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
+        let stats = summary.stats.expect("statistics");
+        assert!(
+            stats.message_count > 10,
+            "episode {k}: {} messages",
+            stats.message_count
+        );
+    }
+    assert!(
+        !dir.join("eval-ep2.mcap").exists(),
+        "only the first two episodes are recorded"
+    );
+    // Asking for more recorded episodes than evaluated ones is a one-line error before any work.
+    let bad = Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args([
+            "eval",
+            "--policy",
+            "random",
+            "--episodes",
+            "1",
+            "--mcap-episodes",
+            "2",
+            "--mcap",
+        ])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--mcap-episodes"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -207,3 +207,87 @@ fn ppo_flags_are_checked_before_any_rollout() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--algo mlp needs --data"));
 }
+
+#[test]
+fn sigterm_during_ppo_training_checkpoints_and_resume_gives_the_uninterrupted_model() {
+    let d = dir("sigterm");
+    let config = cheap_config(&d);
+    // Reference: 5 iterations of 4 rollouts straight through.
+    let full = d.join("full.safetensors");
+    train(&config, &full, "20", &[]);
+
+    // The same run, stopped by SIGTERM once the first checkpoint exists, then resumed.
+    let part = d.join("part.safetensors");
+    let args: Vec<String> = [
+        "--seed",
+        "3",
+        "--config",
+        config.to_str().unwrap(),
+        "train",
+        "--algo",
+        "ppo",
+        "--target",
+        "both-lower-legs",
+        "--preset",
+        "tuned",
+        "--batch-rollouts",
+        "4",
+        "--ppo-epochs",
+        "3",
+        "--checkpoint-every",
+        "1",
+        "--rollouts",
+        "20",
+        "--out",
+        part.to_str().unwrap(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let child = Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ckpt = d.join("part.ckpt.json");
+    let t0 = std::time::Instant::now();
+    while !ckpt.exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(ckpt.exists(), "no checkpoint after 60 s");
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.code() == Some(143) {
+        assert!(
+            err.contains("interrupted by SIGTERM") && err.contains("--resume"),
+            "{err}"
+        );
+        assert!(!part.exists(), "an interrupted run writes no model");
+    } else {
+        // The run may have finished before the signal arrived; then it must have succeeded.
+        assert!(out.status.success(), "{err}");
+    }
+    let mut resume = args.clone();
+    resume.push("--resume".into());
+    let done = Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(&resume)
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&full).unwrap(),
+        std::fs::read(&part).unwrap(),
+        "resumed model differs"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -60,16 +60,16 @@ pub struct CollectArgs {
 
 /// SIGINT (Ctrl-C) and SIGTERM seen during a collection: the run stops after the generation in progress is
 /// written, so the file holds whole generations and `--resume` continues it.
-struct StopFlags {
+pub(crate) struct StopFlags {
     interrupt: Arc<AtomicBool>,
     terminate: Arc<AtomicBool>,
 }
 
 /// Why a collection stopped early: the signal's name and the conventional exit code 128 + signal number.
 #[derive(Debug)]
-struct Interrupted {
-    signal: &'static str,
-    exit_code: u8,
+pub(crate) struct Interrupted {
+    pub(crate) signal: &'static str,
+    pub(crate) exit_code: u8,
 }
 
 impl std::fmt::Display for Interrupted {
@@ -84,7 +84,7 @@ impl StopFlags {
     /// Installs the handlers (safe `signal_hook::flag` API). A second signal of the same kind while a generation
     /// finishes exits at once with the same code; the file then ends at a generation boundary or in a torn line,
     /// which `--resume` drops.
-    fn register() -> Result<StopFlags> {
+    pub(crate) fn register() -> Result<StopFlags> {
         use signal_hook::consts::{SIGINT, SIGTERM};
         let flags = StopFlags {
             interrupt: Arc::new(AtomicBool::new(false)),
@@ -103,7 +103,7 @@ impl StopFlags {
     }
 
     /// The signal seen so far, if any.
-    fn raised(&self) -> Option<Interrupted> {
+    pub(crate) fn raised(&self) -> Option<Interrupted> {
         if self.terminate.load(Ordering::SeqCst) {
             Some(Interrupted {
                 signal: "SIGTERM",

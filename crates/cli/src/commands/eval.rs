@@ -53,6 +53,13 @@ pub struct EvalArgs {
     /// For a PPO model, sample the action (as the reference's RLlib evaluation) instead of the mean.
     #[arg(long)]
     pub sample: bool,
+    /// Write a Foxglove MCAP replay of the first `--mcap-episodes` episodes: FILE for one episode, FILE with
+    /// `-ep<K>` before the extension for several.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// How many episodes `--mcap` records (default: 1).
+    #[arg(long, default_value_t = 1)]
+    pub mcap_episodes: u32,
 }
 
 /// Runs `bedding eval`.
@@ -99,6 +106,17 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
     if args.sample && model.is_none() {
         anyhow::bail!("--sample needs --policy model with a PPO model");
     }
+    if let Some(path) = &args.mcap {
+        // Fail before evaluating, not after.
+        crate::io::check_parent_dir(path)?;
+        if args.mcap_episodes == 0 || args.mcap_episodes > args.episodes {
+            anyhow::bail!(
+                "--mcap-episodes must be between 1 and --episodes ({}), got {}",
+                args.episodes,
+                args.mcap_episodes
+            );
+        }
+    }
     let bar = if json_output {
         ProgressBar::hidden()
     } else {
@@ -120,6 +138,16 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
     )?;
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
+    if let Some(path) = &args.mcap {
+        write_replays(
+            &config,
+            target,
+            &eval_config,
+            &report,
+            path,
+            args.mcap_episodes,
+        )?;
+    }
     if json_output {
         let mut v = serde_json::to_value(&report.summary)?;
         v["model"] = json!(args.model.as_ref().map(|p| p.display().to_string()));
@@ -137,6 +165,43 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         println!("  wall time          {seconds:.1} s");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Re-simulates the first `n` episodes (rollouts are deterministic, so each replay is the evaluated episode) and
+/// writes one MCAP replay per episode.
+fn write_replays(
+    config: &Config,
+    target: human::Target,
+    eval_config: &EvalConfig,
+    report: &EvalReport,
+    path: &std::path::Path,
+    n: u32,
+) -> Result<()> {
+    let spec = task::SceneSpec {
+        vary_blanket: eval_config.vary_blanket,
+        vary_body: eval_config.vary_body,
+        ..task::SceneSpec::new(target)
+    };
+    for e in report.episodes.iter().take(n as usize) {
+        let file = if n == 1 {
+            path.to_path_buf()
+        } else {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let ext = path
+                .extension()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "mcap".into());
+            path.with_file_name(format!("{stem}-ep{}.{ext}", e.episode))
+        };
+        let scene = task::Scene::build(&config.task(), spec, e.pose_seed)?;
+        let action = task::Action::new(e.action)?;
+        let (_, replay) = crate::replay::record_rollout(&scene, &action)?;
+        crate::io::write_atomic(&file, &replay.mcap)?;
+    }
+    Ok(())
 }
 
 /// The human table (everything but the wall time, so equal seeds give equal tables).

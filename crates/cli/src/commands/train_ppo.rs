@@ -252,7 +252,20 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
         crate::io::write_atomic(&ckpt_file, serde_json::to_string(&c)?.as_bytes())?;
         crate::io::write_atomic(&log_file, log_csv(run.log()).as_bytes())
     };
+    // Ctrl-C / SIGTERM: finish the iteration in progress, write a checkpoint, say how to resume.
+    let stop = super::collect::StopFlags::register()?;
     while run.iteration() < iterations {
+        if let Some(signal) = stop.raised() {
+            bar.finish_and_clear();
+            save(&run)?;
+            eprintln!(
+                "{signal}: {} holds {} iterations ({} rollouts); run the same command with --resume to continue",
+                ckpt_file.display(),
+                run.iteration(),
+                run.rollouts()
+            );
+            return Ok(ExitCode::from(signal.exit_code));
+        }
         let entry = run.iterate(&env)?.clone();
         bar.set_message(format!(
             "reward {:.1}, F1 {:.3}, std {:.3}",
