@@ -1,5 +1,7 @@
 //! Shared fixtures for the cross-crate integration tests.
 
+#![forbid(unsafe_code)]
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use task::{Action, Scene, SceneSpec, TaskConfig};
