@@ -38,9 +38,9 @@ fn cheap_config(d: &Path) -> PathBuf {
     p
 }
 
-fn train(config: &Path, out: &Path, rollouts: &str, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec![
-        "--json",
+/// The flags of a small tuned PPO run on `config` writing `out` (seed 3, 4 rollouts per iteration).
+fn train_args(config: &Path, out: &Path, rollouts: &str) -> Vec<String> {
+    [
         "--seed",
         "3",
         "--config",
@@ -62,8 +62,17 @@ fn train(config: &Path, out: &Path, rollouts: &str, extra: &[&str]) -> serde_jso
         rollouts,
         "--out",
         out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn train(config: &Path, out: &Path, rollouts: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["--json".to_string()];
+    args.extend(train_args(config, out, rollouts));
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     ok(&args)
 }
 
@@ -218,32 +227,7 @@ fn sigterm_during_ppo_training_checkpoints_and_resume_gives_the_uninterrupted_mo
 
     // The same run, stopped by SIGTERM once the first checkpoint exists, then resumed.
     let part = d.join("part.safetensors");
-    let args: Vec<String> = [
-        "--seed",
-        "3",
-        "--config",
-        config.to_str().unwrap(),
-        "train",
-        "--algo",
-        "ppo",
-        "--target",
-        "both-lower-legs",
-        "--preset",
-        "tuned",
-        "--batch-rollouts",
-        "4",
-        "--ppo-epochs",
-        "3",
-        "--checkpoint-every",
-        "1",
-        "--rollouts",
-        "20",
-        "--out",
-        part.to_str().unwrap(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let args = train_args(&config, &part, "20");
     let child = Command::new(env!("CARGO_BIN_EXE_bedding"))
         .args(&args)
         .stdout(std::process::Stdio::piped())
