@@ -164,10 +164,26 @@ impl CapsuleGrid {
             (((v - o) / BROAD_PHASE_CELL_M).floor().max(0.0) as usize).min(n - 1)
         };
         let mut per_cell: Vec<Vec<u32>> = vec![Vec::new(); n_cx * n_cy];
+        // Half the diagonal of a cell: a cell whose centre is farther than this plus the inflated radius from a
+        // capsule's axis (projected on x-y) holds no point within the inflated radius of it.
+        let half_diagonal = BROAD_PHASE_CELL_M * std::f32::consts::FRAC_1_SQRT_2;
         for (k, (bmin, bmax)) in bounds.iter().enumerate() {
+            let c = &caps[k];
+            let (a, ab) = (c.a.truncate(), c.ab.truncate());
+            let ab_len2 = ab.length_squared();
+            let keep = c.radius_m + BROAD_PHASE_SLACK_M + half_diagonal;
             for cy in cell_of(bmin.y, lo.y, n_cy)..=cell_of(bmax.y, lo.y, n_cy) {
                 for cx in cell_of(bmin.x, lo.x, n_cx)..=cell_of(bmax.x, lo.x, n_cx) {
-                    per_cell[cy * n_cx + cx].push(k as u32);
+                    let centre = lo + (Vec2::new(cx as f32, cy as f32) + 0.5) * BROAD_PHASE_CELL_M;
+                    // Distance from the cell centre to the projected axis segment (physics.md 3.4, in 2-D).
+                    let t = if ab_len2 > 0.0 {
+                        ((centre - a).dot(ab) / ab_len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    if (centre - (a + ab * t)).length() <= keep {
+                        per_cell[cy * n_cx + cx].push(k as u32);
+                    }
                 }
             }
         }

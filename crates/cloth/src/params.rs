@@ -40,7 +40,7 @@ impl Default for ClothParams {
             // 1e-4) is solver-limited at 6 substeps (its bending constraints are stiffer than one Gauss-Seidel pass
             // can enforce, so the material changes with the substep count: covered counts at 6 and 12 substeps
             // differed by 2.5x the chaos floor), while an all-soft sheet (alpha = 1) springs back like rubber after
-            // a pull. 0.05 / 0.01 folds like a blanket and converges within the chaos floor at 6 substeps.
+            // a pull. 0.05 / 0.01 folds like a blanket and converges within the chaos floor at 4 (the default) and 6 substeps.
             stretch_compliance_m_per_n: 0.05,
             shear_compliance_m_per_n: 0.05,
             bend_compliance_m_per_n: 0.01,

@@ -1,8 +1,12 @@
 //! Task-level convergence for one material and substep count (docs/PHYSICS.md, physics.md section 6 item 9).
 //!
 //! ```text
-//! cargo run --release -p task --example convergence_sweep -- STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS
+//! cargo run --release -p task --example convergence_sweep -- STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS [DROP_SUBSTEPS]
 //! ```
+//!
+//! With DROP_SUBSTEPS, the drop (and its settling) runs at that many substeps per control step instead of the
+//! configuration's, and each seed also prints the drop's own convergence: the same statistic (rollouts at N)
+//! between blankets dropped at DROP_SUBSTEPS and at 2 DROP_SUBSTEPS.
 //!
 //! For scene seeds 21, 22, 23 and 40 fixed random actions (target lower-legs) it prints the mean absolute difference
 //! of covered-point counts between rollouts at N and 2N substeps from the same dropped blanket, and the chaos
@@ -34,6 +38,10 @@ fn main() {
     config.cloth.shear_compliance_m_per_n = stretch;
     config.cloth.bend_compliance_m_per_n = bend;
     config.physics.substeps = n;
+    let drop_n: Option<u32> = (args.len() > 4).then(|| arg(&args, 4, "drop substeps"));
+    if let Some(d) = drop_n {
+        config.physics.drop_substeps = d;
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let actions: Vec<Action> = (0..40)
         .map(|_| {
@@ -46,7 +54,7 @@ fn main() {
             .map(|a| rollout(s, a).covered.iter().filter(|&&c| c).count() as f32)
             .collect()
     };
-    let (mut sum_diff, mut sum_floor) = (0.0, 0.0);
+    let (mut sum_diff, mut sum_floor, mut sum_drop_diff, mut sum_bias) = (0.0, 0.0, 0.0, 0.0);
     for seed in [21u64, 22, 23] {
         let build = |jitter_m: f32| {
             let mut c = config.clone();
@@ -57,15 +65,41 @@ fn main() {
         let mut fine = base.clone();
         fine.config.physics.substeps = 2 * n;
         let at_n = counts(&base);
-        let diff = mean_abs_diff(&at_n, &counts(&fine));
+        let at_2n = counts(&fine);
+        let diff = mean_abs_diff(&at_n, &at_2n);
+        // A systematic shift would hide inside the absolute difference: report the signed mean too.
+        let bias = at_n.iter().zip(&at_2n).map(|(a, b)| a - b).sum::<f32>() / at_n.len() as f32;
+        sum_bias += bias;
         let floor = mean_abs_diff(&at_n, &counts(&build(0.001)));
-        println!("seed {seed}: |covered(N) - covered(2N)| {diff:.1}, chaos floor {floor:.1}");
+        println!(
+            "seed {seed}: |covered(N) - covered(2N)| {diff:.1}, chaos floor {floor:.1}, mean covered(N) - covered(2N) {bias:+.1}"
+        );
         sum_diff += diff;
         sum_floor += floor;
+        if let Some(d) = drop_n {
+            let mut c = config.clone();
+            c.physics.drop_substeps = 2 * d;
+            let finer_drop = Scene::build(&c, SceneSpec::new(human::Target::LowerLegs), seed)
+                .expect("scene builds");
+            let drop_diff = mean_abs_diff(&at_n, &counts(&finer_drop));
+            println!(
+                "seed {seed}: |covered(drop {d}) - covered(drop {})| {drop_diff:.1}",
+                2 * d
+            );
+            sum_drop_diff += drop_diff;
+        }
+    }
+    if let Some(d) = drop_n {
+        println!(
+            "drop substeps {d}: mean diff against a drop at {} {:.1} points",
+            2 * d,
+            sum_drop_diff / 3.0
+        );
     }
     println!(
-        "stretch/shear {stretch} bend {bend} N {n}: mean diff {:.1} points, mean chaos floor {:.1} points",
+        "stretch/shear {stretch} bend {bend} N {n}: mean diff {:.1} points, mean chaos floor {:.1} points, mean signed diff {:+.1} points",
         sum_diff / 3.0,
-        sum_floor / 3.0
+        sum_floor / 3.0,
+        sum_bias / 3.0
     );
 }

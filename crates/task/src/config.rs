@@ -75,12 +75,14 @@ pub struct PhysicsConfig {
     /// Control step, seconds (default: 0.01, the reference's `stepSimulation` time step). The gripper moves once
     /// per control step.
     pub control_step_s: f32,
-    /// XPBD substeps per control step (default: 6, i.e. 1.67 ms substeps). The convergence test compares N with
-    /// 2N and holds the difference within the chaos floor (physics.md 6 item 9).
+    /// XPBD substeps per control step (default: 4, i.e. 2.5 ms substeps): the smallest N whose rollouts agree with
+    /// 2N within the chaos floor on every seed of the sweep in docs/PHYSICS.md (N = 3 does not). The convergence
+    /// test compares N with 2N and holds the difference within the chaos floor (physics.md 6 item 9).
     pub substeps: u32,
     /// XPBD substeps per control step during the blanket drop (default: 12). The drop is simulated once per pose
     /// and shared by every rollout of that pose, so it can afford finer steps: at 6 substeps the settled blanket
-    /// differs from the 24-substep one by 4.5 mm on average, at 12 by about half that.
+    /// differs from the 24-substep one by 4.5 mm on average, at 12 by about half that, and rollouts from a drop at
+    /// 6 differ from those from a drop at 12 by more than the chaos floor on two of three seeds (docs/PHYSICS.md).
     pub drop_substeps: u32,
 }
 
@@ -88,7 +90,8 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         PhysicsConfig {
             control_step_s: 0.01,
-            substeps: 6,
+            // The task-level convergence sweep (docs/PHYSICS.md): 2 and 3 exceed the chaos floor, 4 does not.
+            substeps: 4,
             drop_substeps: 12,
         }
     }
