@@ -9,6 +9,7 @@ mod args;
 mod commands;
 pub mod config;
 mod datafile;
+mod font;
 pub mod io;
 pub mod plot;
 pub mod render;

@@ -1,14 +1,13 @@
 //! Drawing primitives of the plots: paints, rectangles, discs, strokes and 8x8 bitmap text (horizontal and
 //! rotated a quarter turn for y labels).
 
-use font8x8::UnicodeFonts;
 use tiny_skia::{
     Color, FillRule, LineCap, LineJoin, Mask, Paint, Path, PathBuilder, Pixmap, Rect, Stroke,
     StrokeDash, Transform,
 };
 
-/// Side of one glyph cell of the 8x8 font, before scaling, pixels.
-const GLYPH_PX: f32 = 8.0;
+pub(crate) use crate::font::text_width_px;
+use crate::font::{GLYPH_PX, fit_text, glyph};
 
 /// An anti-aliased solid paint.
 pub(crate) fn paint(color: Color) -> Paint<'static> {
@@ -75,20 +74,6 @@ pub(crate) fn stroke_path(
     pixmap.stroke_path(path, paint, &stroke, Transform::identity(), mask);
 }
 
-/// Width of `text` drawn at integer `scale`, pixels.
-pub(crate) fn text_width_px(text: &str, scale: u32) -> f32 {
-    text.chars().count() as f32 * GLYPH_PX * scale as f32
-}
-
-/// The 8x8 bitmap of a character (rows top to bottom, bit 0 leftmost), `?` if unknown.
-fn glyph(character: char) -> [u8; 8] {
-    font8x8::BASIC_FONTS
-        .get(character)
-        .or_else(|| font8x8::LATIN_FONTS.get(character))
-        .or_else(|| font8x8::BASIC_FONTS.get('?'))
-        .unwrap_or([0; 8])
-}
-
 /// Paints the set bits of `text`'s glyphs through `place`, which maps (column of the text in font pixels, row
 /// in font pixels) to the top-left corner of that font pixel in the image.
 fn draw_glyphs(
@@ -133,17 +118,8 @@ pub(crate) fn draw_text_fitted(
     max_width_px: f32,
     rgb: [u8; 3],
 ) {
-    let mut scale = scale.max(1);
-    while scale > 1 && text_width_px(text, scale) > max_width_px {
-        scale -= 1;
-    }
-    let max_chars = (max_width_px / (GLYPH_PX * scale as f32)).floor() as usize;
-    if text.chars().count() <= max_chars {
-        draw_text(pixmap, text, x, y, scale, rgb);
-    } else {
-        let kept: String = text.chars().take(max_chars.saturating_sub(3)).collect();
-        draw_text(pixmap, &format!("{kept}..."), x, y, scale, rgb);
-    }
+    let (scale, shown) = fit_text(text, scale, 1, max_width_px);
+    draw_text(pixmap, &shown, x, y, scale, rgb);
 }
 
 /// Draws `text` at scale 1 rotated a quarter turn counter-clockwise (reading bottom to top), its baseline side

@@ -1,6 +1,5 @@
 //! Drawing primitives over tiny-skia: colours, dots, strokes, arrows and 8x8 bitmap text.
 
-use font8x8::UnicodeFonts;
 use tiny_skia::{
     Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Rect, Stroke, StrokeDash,
     Transform,
@@ -264,22 +263,8 @@ pub(crate) fn draw_arrow(pixmap: &mut Pixmap, from: (f32, f32), to: (f32, f32), 
     fill_circle(pixmap, from.0, from.1, 2.5, Rgb(0xFF, 0xFF, 0xFF).opaque());
 }
 
-/// Side of one glyph cell of the 8x8 font, before scaling, pixels.
-const GLYPH_PX: f32 = 8.0;
-
-/// Width of `text` drawn at integer `scale`, pixels.
-pub(crate) fn text_width_px(text: &str, scale: u32) -> f32 {
-    text.chars().count() as f32 * GLYPH_PX * scale as f32
-}
-
-/// The 8x8 bitmap of a character (rows top to bottom, bit 0 leftmost), `?` if unknown.
-fn glyph(character: char) -> [u8; 8] {
-    font8x8::BASIC_FONTS
-        .get(character)
-        .or_else(|| font8x8::LATIN_FONTS.get(character))
-        .or_else(|| font8x8::BASIC_FONTS.get('?'))
-        .unwrap_or([0; 8])
-}
+pub(crate) use crate::font::text_width_px;
+use crate::font::{GLYPH_PX, fit_text, glyph};
 
 /// Draws `text` with its top-left corner at (`x`, `y`), each font pixel a `scale` x `scale`
 /// square; returns the width drawn, pixels.
@@ -332,17 +317,9 @@ pub(crate) fn draw_text_fitted(
     max_width_px: f32,
     color: Rgb,
 ) {
-    let mut scale = scale.max(1);
-    while scale > 2 && text_width_px(text, scale) > max_width_px {
-        scale -= 1;
-    }
-    let max_chars = (max_width_px / (GLYPH_PX * scale as f32)).floor() as usize;
-    if text.chars().count() <= max_chars {
-        draw_text(pixmap, text, x, y, scale, color);
-    } else {
-        let kept: String = text.chars().take(max_chars.saturating_sub(3)).collect();
-        draw_text(pixmap, &format!("{kept}..."), x, y, scale, color);
-    }
+    // Never below scale 2 (or the given scale, if smaller): picture captions stay legible.
+    let (scale, shown) = fit_text(text, scale, scale.clamp(1, 2), max_width_px);
+    draw_text(pixmap, &shown, x, y, scale, color);
 }
 
 /// Splits `text` into lines no wider than `max_width_px` at `scale`. Runs of two or more
