@@ -1,6 +1,8 @@
 //! `bedding reproduce` end to end on ONE target with a tiny budget and a coarse blanket: RESULTS.md with the
-//! paper's column, the bounds, the budget, the wall times and the exact command; the rollout picture and the
-//! plots as valid PNGs; a rerun resumes the collection and reproduces the evaluation exactly.
+//! paper's columns (supervised and PPO), the bounds, the budget, the wall times and the exact command; the PPO
+//! models of both presets equal what `bedding train --algo ppo` writes and are evaluated on the supervised
+//! model's poses; the rollout picture and the plots as valid PNGs; a rerun resumes the collection, reuses the
+//! finished PPO checkpoints and reproduces the evaluation exactly; bad flags are one-line errors.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -8,7 +10,7 @@ use std::process::{Command, Output};
 const FAST: &str =
     "[physics]\nsubsteps = 3\n[grid]\nn_x = 20\nn_y = 27\n[collect]\nmax_rollouts_per_pose = 16\n";
 
-const ARGS: [&str; 15] = [
+const ARGS: [&str; 17] = [
     "reproduce",
     "--targets",
     "upper-body",
@@ -21,6 +23,9 @@ const ARGS: [&str; 15] = [
     // The coarse blanket rarely scores above the paper's 90: train on every rollout so a model exists.
     "--min-reward",
     "-1000",
+    // One PPO iteration of the presets' 32 rollouts, both presets (the default).
+    "--ppo-rollouts",
+    "32",
     "--out",
     "out",
     "--threads",
@@ -54,6 +59,20 @@ fn ok(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
+fn json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+/// The cells of the Markdown table row that starts with `start`.
+fn row<'a>(md: &'a str, start: &str) -> Vec<&'a str> {
+    let line = md
+        .lines()
+        .find(|l| l.starts_with(start))
+        .unwrap_or_else(|| panic!("no row {start:?}:\n{md}"));
+    line.trim_matches('|').split(" | ").map(str::trim).collect()
+}
+
 fn png_size(path: &Path) -> (u32, u32) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert_eq!(
@@ -71,12 +90,24 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     let dir = temp_dir("one");
     let stdout = ok(&bedding(&dir, &ARGS));
     assert!(stdout.contains("wrote out/RESULTS.md"), "{stdout}");
+    assert!(
+        stdout.contains("paper PPO  PPO paper  PPO tuned"),
+        "{stdout}"
+    );
     let out = dir.join("out");
     let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
     for needle in [
-        "bedding --config fast.toml reproduce --targets upper-body --collect-rollouts 48 --episodes 3 --oracle-episodes 2 --min-reward -1000 --out out",
+        "bedding --config fast.toml reproduce --targets upper-body --collect-rollouts 48 --episodes 3 --oracle-episodes 2 --min-reward -1000 --ppo-rollouts 32 --out out",
+        "| target | paper supervised F1 | ours supervised F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |",
         "| upper-body | 0.96 |",
         "91.5 (+-4.6)",
+        "92.9 (+-3.4)",
+        "| PPO training rollouts per target, preset paper | 32 (1 x 32 per iteration, 50 epochs, lr 5e-5) | 5000 (",
+        "| PPO training rollouts per target, preset tuned | 32 (1 x 32 per iteration,",
+        "| upper-body | PPO paper |",
+        "| upper-body | PPO tuned |",
+        "PPO train (all presets)",
+        "[PPO tuned varied body](upper-body/eval-ppo-tuned-vary-body.png)",
         "oracle episodes (original conditions) | 2 |",
         "CMA-ES collection rollouts per target | 48 | 5000 |",
         "## Wall time per stage",
@@ -109,19 +140,133 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         );
     }
     // Two panels (F1, reward) stacked.
-    assert_eq!(png_size(&out.join("summary.png")), (1280, 44 + 2 * 420));
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(png_size(&out.join("summary.png")), (1600, 44 + 2 * 420));
+    let results = json(&out.join("results.json"));
     assert_eq!(results["complete"], true);
     assert_eq!(results["targets"][0]["collect"]["rollouts"], 48);
     assert!(results["targets"][0]["model"].is_object());
+    assert_eq!(
+        results["budget"]["ppo_presets"],
+        serde_json::json!(["paper", "tuned"])
+    );
+    assert_eq!(results["budget"]["ppo_rollouts"], 32);
+
+    // PPO: per preset a model, its log and checkpoint, a training plot, three evaluations on the supervised
+    // model's poses, and the table's cells are those evaluations.
+    let supervised = json(&t.join("eval-original.json"));
+    let pose_seeds = |v: &serde_json::Value| -> Vec<u64> {
+        v["episode_results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["pose_seed"].as_u64().unwrap())
+            .collect()
+    };
+    let f1_row = row(&md, "| upper-body | 0.96 | ");
+    for (i, preset) in ["paper", "tuned"].into_iter().enumerate() {
+        for file in [
+            format!("ppo-{preset}.safetensors"),
+            format!("ppo-{preset}.train.csv"),
+            format!("ppo-{preset}.ckpt.json"),
+        ] {
+            assert!(t.join(&file).is_file(), "{file} is missing");
+        }
+        // The PPO log's columns as panels, two per row.
+        let (w, h) = png_size(&t.join(format!("train-ppo-{preset}.png")));
+        assert!(w == 1280 && h > 464, "{w} x {h}");
+        for condition in ["original", "vary-blanket", "vary-body"] {
+            let name = format!("eval-ppo-{preset}-{condition}");
+            let v = json(&t.join(format!("{name}.json")));
+            assert_eq!(v["episode_results"].as_array().unwrap().len(), 3, "{name}");
+            assert_eq!(v["policy"], "ppo", "{name}: the deterministic mean action");
+            assert!(
+                v["model"]
+                    .as_str()
+                    .unwrap()
+                    .ends_with(&format!("ppo-{preset}.safetensors")),
+                "{name}"
+            );
+            assert_eq!(
+                png_size(&t.join(format!("{name}.png"))),
+                (1280, 464),
+                "{name}"
+            );
+            if condition == "original" {
+                assert_eq!(
+                    pose_seeds(&v),
+                    pose_seeds(&supervised),
+                    "{name}: the same poses"
+                );
+                assert_eq!(
+                    f1_row[4 + i],
+                    format!("{:.2}", v["mean_f1"].as_f64().unwrap())
+                );
+            }
+        }
+        let r = &results["targets"][0]["ppo"][i];
+        assert_eq!(r["preset"], preset);
+        assert_eq!(
+            (r["iterations"].as_u64(), r["rollouts"].as_u64()),
+            (Some(1), Some(32))
+        );
+        assert_eq!(r["resumed_iterations"], 0);
+        assert!(r["original"]["mean_f1"].is_number(), "{r}");
+    }
+    // The paper preset's model is byte for byte what `bedding train --algo ppo` writes with the same flags.
+    ok(&bedding(
+        &dir,
+        &[
+            "train",
+            "--algo",
+            "ppo",
+            "--target",
+            "upper-body",
+            "--preset",
+            "paper",
+            "--rollouts",
+            "32",
+            "--out",
+            "alone.safetensors",
+            "--threads",
+            "2",
+        ],
+    ));
+    assert_eq!(
+        std::fs::read(dir.join("alone.safetensors")).unwrap(),
+        std::fs::read(t.join("ppo-paper.safetensors")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read(dir.join("alone.train.csv")).unwrap(),
+        std::fs::read(t.join("ppo-paper.train.csv")).unwrap()
+    );
 
     // The rerun resumes the finished collection (nothing to simulate) and gives the same evaluation.
     let collect_before = std::fs::read(t.join("collect.jsonl")).unwrap();
     let eval_before: serde_json::Value =
         serde_json::from_slice(&std::fs::read(t.join("eval-original.json")).unwrap()).unwrap();
     let model_before = std::fs::read(t.join("model.safetensors")).unwrap();
-    ok(&bedding(&dir, &ARGS));
+    let ppo_before = std::fs::read(t.join("ppo-tuned.safetensors")).unwrap();
+    let ppo_eval_before = json(&t.join("eval-ppo-tuned-original.json"));
+    let rerun = bedding(&dir, &ARGS);
+    ok(&rerun);
+    let stderr = String::from_utf8_lossy(&rerun.stderr);
+    assert_eq!(
+        stderr.matches("(finished checkpoint, reused)").count(),
+        2,
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(t.join("ppo-tuned.safetensors")).unwrap(),
+        ppo_before
+    );
+    assert_eq!(
+        json(&t.join("eval-ppo-tuned-original.json"))["episode_results"],
+        ppo_eval_before["episode_results"]
+    );
+    assert_eq!(
+        json(&out.join("results.json"))["targets"][0]["ppo"][1]["resumed_iterations"],
+        1
+    );
     assert_eq!(
         std::fs::read(t.join("collect.jsonl")).unwrap(),
         collect_before
@@ -154,6 +299,18 @@ fn bad_targets_and_budgets_are_one_line_errors() {
         (
             vec!["reproduce", "--collect-rollouts", "3", "--out", "o"],
             "--collect-rollouts",
+        ),
+        (
+            vec!["reproduce", "--ppo-presets", "bogus", "--out", "o"],
+            "--ppo-presets: unknown preset \"bogus\" (paper, tuned or none)",
+        ),
+        (
+            vec!["reproduce", "--ppo-presets", "none,tuned", "--out", "o"],
+            "--ppo-presets",
+        ),
+        (
+            vec!["reproduce", "--ppo-rollouts", "0", "--out", "o"],
+            "--ppo-rollouts must be at least 1",
         ),
     ] {
         let out = bedding(&dir, &args);

@@ -1,18 +1,22 @@
 //! `bedding reproduce`: the paper's whole pipeline for each of its six targets (reference.md §14.1): collect
-//! CMA-ES rollouts, train the supervised policy, evaluate it (original conditions, varied blanket, varied body)
-//! beside the random floor and the CMA-ES oracle ceiling, and write `DIR/RESULTS.md` with our table beside the
-//! paper's, the budget, the wall time of every stage, the exact command, a typical rollout picture per target and
-//! the plots.
+//! CMA-ES rollouts, train the supervised policy, train the PPO policy of each preset (`paper`, `tuned`), evaluate
+//! every policy (original conditions, varied blanket, varied body) beside the random floor and the CMA-ES oracle
+//! ceiling, and write `DIR/RESULTS.md` with our table beside the paper's (its CMA-ES-data and PPO columns), the
+//! budget, the wall time of every stage, the exact command, a typical rollout picture per target and the plots.
 //!
 //! Every stage goes through the same code as its own subcommand: collection and training call
-//! [`super::collect::run`] and [`super::train::run`] (so their files equal what `bedding collect` and
-//! `bedding train` write, and an interrupted collection resumes), evaluation calls [`policy::evaluate::evaluate`]
-//! and writes the report `bedding eval --json` would print. The random and oracle bounds use the same seeded
-//! evaluation poses as the model, so the three are paired; the oracle (CMA-ES per pose, up to its rollout budget
-//! per episode) is costly and has its own episode count.
+//! [`super::collect::run`], [`super::train::run`] and [`super::train_ppo::run`] (so their files equal what
+//! `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and an interrupted collection or PPO
+//! run resumes from its file or checkpoint when the same command is re-run; a finished PPO checkpoint of the same
+//! budget is reused), evaluation calls [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
+//! would print (PPO with its deterministic mean action). The policies and the random and oracle bounds use the
+//! same seeded evaluation poses, so they are paired; the oracle (CMA-ES per pose, up to its rollout budget per
+//! episode) is costly and has its own episode count.
 //!
 //! Layout of DIR: `RESULTS.md`, `results.json`, `summary.png`, and per target `<target>/collect.jsonl`,
-//! `model.safetensors`, `model.train.csv`, `eval-<condition>.json`, `rollout.png` and the plots `*.png`.
+//! `model.safetensors`, `model.train.csv`, `eval-<condition>.json`, per PPO preset `ppo-<preset>.safetensors`,
+//! `ppo-<preset>.train.csv`, `ppo-<preset>.ckpt.json`, `eval-ppo-<preset>-<condition>.json`, then
+//! `rollout.png` and the plots `*.png`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -24,12 +28,14 @@ use human::Target;
 use policy::collect::CollectConfig;
 use policy::data::fnv1a_hex;
 use policy::evaluate::{EvalConfig, EvalPolicy, EvalReport, evaluate};
+use policy::ppo::{PpoConfig, PpoModel, Preset};
 use serde::Serialize;
 use serde_json::json;
 use task::{Action, Scene, SceneSpec, rollout};
 
 use super::collect::CollectArgs;
 use super::train::{TrainArgs, log_path};
+use super::train_ppo::{Algo, PresetArg, TrainCli, checkpoint_path, read_checkpoint};
 use crate::config::Config;
 use crate::plot::figures::{
     BarGroup, PALETTE, best_per_pose, collect_figure, eval_figure_of, grouped_bars, parse_collect,
@@ -46,6 +52,33 @@ pub const PAPER_CMAES: [(Target, f64, f64, f64); 6] = [
     (Target::UpperBody, 0.96, 91.5, 4.6),
     (Target::LowerBody, 0.91, 65.1, 45.5),
     (Target::EntireBody, 0.94, 88.7, 7.5),
+];
+
+/// The paper's PPO policy in simulation (reference.md §14.1, 100 trials each): target, mean F1, mean reward,
+/// reward standard deviation.
+pub const PAPER_PPO: [(Target, f64, f64, f64); 6] = [
+    (Target::RightLowerLeg, 0.72, 54.6, 36.5),
+    (Target::LeftArm, 0.35, 4.4, 76.7),
+    (Target::LowerLegs, 0.86, 69.7, 55.2),
+    (Target::UpperBody, 0.96, 92.9, 3.4),
+    (Target::LowerBody, 0.89, 72.0, 37.6),
+    (Target::EntireBody, 0.94, 87.2, 17.4),
+];
+
+/// The paper's PPO training budget per policy, rollouts (reference.md §14.3; its checkpoints hold 5,024, 157
+/// iterations of 32).
+pub const PAPER_PPO_ROLLOUTS: u64 = 5000;
+/// PPO training rollouts per target and preset of a `--quick` smoke run: one iteration of the presets' 32 (the
+/// smallest whole batch; every PPO rollout and evaluation episode builds a fresh scene, which dominates the cost).
+pub const QUICK_PPO_ROLLOUTS: u64 = 32;
+/// Iterations between PPO checkpoints (as `bedding train --algo ppo`'s default), so an interrupted run loses at
+/// most this many.
+const PPO_CHECKPOINT_EVERY: u32 = 10;
+/// The evaluation conditions of every policy: file name, varied blanket, varied body.
+const CONDITIONS: [(&str, bool, bool); 3] = [
+    ("original", false, false),
+    ("vary-blanket", true, false),
+    ("vary-body", false, true),
 ];
 
 /// The paper's collection budget per target, rollouts (reference.md §14.3).
@@ -77,8 +110,9 @@ pub struct ReproduceArgs {
     /// lower-body, entire-body).
     #[arg(long, value_delimiter = ',')]
     pub targets: Vec<String>,
-    /// A smoke run of a few minutes: 150 collection rollouts per target (at most 32 per pose), 10 evaluation
-    /// episodes, 3 oracle episodes of at most 64 rollouts (the physics stays the default).
+    /// A smoke run of a few minutes: 150 collection rollouts per target (at most 32 per pose), 32 PPO training
+    /// rollouts per preset, 10 evaluation episodes, 3 oracle episodes of at most 64 rollouts (the physics stays the
+    /// default).
     #[arg(long)]
     pub quick: bool,
     /// Output directory (created if missing).
@@ -99,6 +133,37 @@ pub struct ReproduceArgs {
     /// Train on rollouts whose reward is strictly above this (the paper: 90).
     #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
     pub min_reward: f32,
+    /// PPO presets trained and evaluated per target, comma-separated: paper, tuned, or none to skip PPO.
+    #[arg(long, value_delimiter = ',', default_values = ["paper", "tuned"])]
+    pub ppo_presets: Vec<String>,
+    /// PPO training rollouts per target and preset, rounded up to whole iterations of 32 (5000, or 32 with
+    /// --quick).
+    #[arg(long)]
+    pub ppo_rollouts: Option<u64>,
+}
+
+/// The `--ppo-presets` list: `none` alone is the empty list, else each of `paper`, `tuned` at most once.
+pub fn parse_ppo_presets(names: &[String]) -> Result<Vec<Preset>> {
+    if names.len() == 1 && names[0] == "none" {
+        return Ok(Vec::new());
+    }
+    let mut presets = Vec::new();
+    for name in names {
+        let preset: Preset = match name.as_str() {
+            "none" => anyhow::bail!("--ppo-presets: none cannot be combined with a preset"),
+            other => other.parse().map_err(|_| {
+                anyhow::anyhow!("--ppo-presets: unknown preset {other:?} (paper, tuned or none)")
+            })?,
+        };
+        if presets.contains(&preset) {
+            anyhow::bail!("--ppo-presets: {preset} is given twice");
+        }
+        presets.push(preset);
+    }
+    if presets.is_empty() {
+        anyhow::bail!("--ppo-presets: give paper, tuned or none");
+    }
+    Ok(presets)
 }
 
 /// The counts of one run.
@@ -118,13 +183,18 @@ pub struct Budget {
     pub epochs: u32,
     /// Training filter: rollouts with reward strictly above this.
     pub min_reward: f32,
+    /// PPO presets trained per target, in order (empty: no PPO).
+    pub ppo_presets: Vec<Preset>,
+    /// PPO training rollouts per target and preset asked for (each preset rounds it up to whole iterations).
+    pub ppo_rollouts: u64,
     /// A `--quick` smoke run.
     pub quick: bool,
 }
 
 impl Budget {
-    /// The budget of the flags over the config: the paper's counts, or the smoke-run counts with `--quick`.
-    pub fn from_args(args: &ReproduceArgs, collect: &CollectConfig) -> Budget {
+    /// The budget of the flags over the config: the paper's counts, or the smoke-run counts with `--quick`; an
+    /// error naming the flag for an unknown PPO preset or a zero count.
+    pub fn from_args(args: &ReproduceArgs, collect: &CollectConfig) -> Result<Budget> {
         let per_pose = collect.max_rollouts_per_pose;
         let (rollouts, episodes, oracle_episodes, oracle_rollouts) = if args.quick {
             (
@@ -141,7 +211,21 @@ impl Budget {
                 per_pose,
             )
         };
-        Budget {
+        let ppo_presets = parse_ppo_presets(&args.ppo_presets)?;
+        let ppo_rollouts = args.ppo_rollouts.unwrap_or(if args.quick {
+            QUICK_PPO_ROLLOUTS
+        } else {
+            PAPER_PPO_ROLLOUTS
+        });
+        if ppo_rollouts == 0 {
+            anyhow::bail!("--ppo-rollouts must be at least 1");
+        }
+        for &p in &ppo_presets {
+            if ppo_iterations(ppo_rollouts, p).is_none() {
+                anyhow::bail!("--ppo-rollouts {ppo_rollouts} is more than 2^32 iterations");
+            }
+        }
+        Ok(Budget {
             collect_rollouts: args.collect_rollouts.unwrap_or(rollouts),
             rollouts_per_pose: if args.quick {
                 per_pose.min(QUICK_ROLLOUTS_PER_POSE)
@@ -153,9 +237,18 @@ impl Budget {
             oracle_rollouts: args.oracle_rollouts.unwrap_or(oracle_rollouts),
             epochs: policy::supervised::TrainConfig::default().epochs,
             min_reward: args.min_reward,
+            ppo_presets,
+            ppo_rollouts,
             quick: args.quick,
-        }
+        })
     }
+}
+
+/// PPO iterations of `preset` for `rollouts` training rollouts: rounded up to whole batches, as
+/// `bedding train --algo ppo --rollouts` does (none beyond `u32::MAX`).
+pub fn ppo_iterations(rollouts: u64, preset: Preset) -> Option<u32> {
+    let batch = PpoConfig::preset(preset).rollouts_per_iteration as u64;
+    u32::try_from(rollouts.div_ceil(batch)).ok()
 }
 
 /// Wall time of each stage of one target, seconds.
@@ -167,6 +260,11 @@ pub struct StageTimes {
     pub train_s: f64,
     /// The model's three evaluations.
     pub eval_s: f64,
+    /// PPO training, all presets (only the iterations this run simulated; a resumed or reused checkpoint counts
+    /// its earlier part as 0).
+    pub ppo_train_s: f64,
+    /// The PPO models' evaluations, all presets and conditions.
+    pub ppo_eval_s: f64,
     /// The random floor.
     pub random_s: f64,
     /// The oracle ceiling.
@@ -181,6 +279,8 @@ impl StageTimes {
         self.collect_s
             + self.train_s
             + self.eval_s
+            + self.ppo_train_s
+            + self.ppo_eval_s
             + self.random_s
             + self.oracle_s
             + self.pictures_s
@@ -248,6 +348,34 @@ impl EvalStats {
     }
 }
 
+/// The PPO policy of one preset on one target.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PpoResult {
+    /// The hyperparameter preset.
+    pub preset: Preset,
+    /// Training iterations planned (rollouts rounded up to whole batches).
+    pub iterations: u32,
+    /// Training rollouts planned (iterations times the batch).
+    pub rollouts: u64,
+    /// Iterations an earlier run's checkpoint already held and this run resumed from (0: trained from scratch;
+    /// all of them: the finished model was reused).
+    pub resumed_iterations: u32,
+    /// Mean reward of the last training batch (sampled actions), when a model exists.
+    pub final_batch_reward: Option<f64>,
+    /// Why there is no model.
+    pub train_error: Option<String>,
+    /// The model (mean action) in the original conditions.
+    pub original: Option<EvalStats>,
+    /// The model with a varied blanket.
+    pub vary_blanket: Option<EvalStats>,
+    /// The model with a varied body.
+    pub vary_body: Option<EvalStats>,
+    /// Training wall time of this run, seconds.
+    pub train_s: f64,
+    /// Evaluation wall time (three conditions), seconds.
+    pub eval_s: f64,
+}
+
 /// Everything measured for one target.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TargetResult {
@@ -267,6 +395,8 @@ pub struct TargetResult {
     pub vary_blanket: Option<EvalStats>,
     /// The model with a varied body.
     pub vary_body: Option<EvalStats>,
+    /// The PPO policies, in the order of the budget's presets.
+    pub ppo: Vec<PpoResult>,
     /// The random floor (original conditions).
     pub random: EvalStats,
     /// The oracle ceiling (original conditions).
@@ -307,6 +437,12 @@ pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u6
     }
     if args.min_reward != 90.0 {
         let _ = write!(c, " --min-reward {}", args.min_reward);
+    }
+    if args.ppo_presets != ["paper", "tuned"] {
+        let _ = write!(c, " --ppo-presets {}", args.ppo_presets.join(","));
+    }
+    if let Some(n) = args.ppo_rollouts {
+        let _ = write!(c, " --ppo-rollouts {n}");
     }
     let _ = write!(c, " --out {}", args.out.display());
     c
@@ -392,7 +528,162 @@ fn picture_of(
     super::sim::picture(&scene, &r)
 }
 
-/// Runs the whole pipeline for one target into `dir`; `Ok(Err(code))` when the collection was interrupted.
+/// Trains (or resumes, or reuses) the PPO policy of `preset` through `bedding train --algo ppo`'s code into
+/// `dir/ppo-<preset>.safetensors` and evaluates its mean action in the three conditions; the result and the
+/// seconds spent drawing its plots, or `Ok(Err(code))` when the training was interrupted (its checkpoint then
+/// resumes it).
+fn run_ppo(
+    config: &Config,
+    target: Target,
+    preset: Preset,
+    budget: &Budget,
+    dir: &Path,
+    json_output: bool,
+) -> Result<Result<(PpoResult, f64), ExitCode>> {
+    let model_path = dir.join(format!("ppo-{preset}.safetensors"));
+    let ppo_config = PpoConfig::preset(preset);
+    let iterations = ppo_iterations(budget.ppo_rollouts, preset)
+        .context("--ppo-rollouts: too many iterations")?;
+    let rollouts = iterations as u64 * ppo_config.rollouts_per_iteration as u64;
+    // A checkpoint of the same run (target, preset, seed, physics) and at most this budget is resumed: a
+    // finished one only rewrites the same model, an interrupted or smaller one continues bit-identically.
+    let ckpt = checkpoint_path(&model_path);
+    let task_json = serde_json::to_string(&config.task())?;
+    let resume_from = if ckpt.exists() {
+        match read_checkpoint(&ckpt, target, preset, &ppo_config, config.seed, &task_json) {
+            Ok(c) if c.iteration <= iterations => Some(c.iteration),
+            Ok(c) => {
+                eprintln!(
+                    "  {} holds {} iterations, more than this budget's {iterations}: training afresh",
+                    ckpt.display(),
+                    c.iteration
+                );
+                None
+            }
+            Err(e) => {
+                // The message names the checkpoint file.
+                eprintln!("  {e:#}: training afresh");
+                None
+            }
+        }
+    } else {
+        None
+    };
+    eprintln!(
+        "  ppo {preset}: {rollouts} rollouts ({iterations} x {} per iteration){} -> {}",
+        ppo_config.rollouts_per_iteration,
+        match resume_from {
+            Some(n) if n == iterations => " (finished checkpoint, reused)".to_string(),
+            Some(n) => format!(", resuming at iteration {n}"),
+            None => String::new(),
+        },
+        model_path.display()
+    );
+    let t0 = Instant::now();
+    let trained = super::train_ppo::run(
+        config.clone(),
+        &TrainCli {
+            algo: Algo::Ppo,
+            data: None,
+            out: Some(model_path.clone()),
+            // The supervised flags are unused by PPO; their `bedding train` defaults.
+            epochs: 100,
+            batch_size: 8,
+            learning_rate: 1e-3,
+            min_reward: 90.0,
+            best_per_pose: false,
+            standardise: false,
+            holdout: 0.1,
+            target: Some(target.to_string()),
+            rollouts,
+            preset: match preset {
+                Preset::Paper => PresetArg::Paper,
+                Preset::Tuned => PresetArg::Tuned,
+            },
+            batch_rollouts: None,
+            ppo_epochs: None,
+            checkpoint_every: PPO_CHECKPOINT_EVERY,
+            resume: resume_from.is_some(),
+        },
+        json_output,
+    );
+    let train_s = t0.elapsed().as_secs_f64();
+    let mut result = PpoResult {
+        preset,
+        iterations,
+        rollouts,
+        resumed_iterations: resume_from.unwrap_or(0),
+        final_batch_reward: None,
+        train_error: None,
+        original: None,
+        vary_blanket: None,
+        vary_body: None,
+        train_s,
+        eval_s: 0.0,
+    };
+    let model = match trained {
+        Ok(code) if code != ExitCode::SUCCESS => return Ok(Err(code)),
+        Ok(_) => {
+            let bytes = std::fs::read(&model_path)
+                .with_context(|| format!("cannot read {}", model_path.display()))?;
+            PpoModel::from_bytes(&bytes)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", model_path.display()))?
+        }
+        Err(e) => {
+            eprintln!("  no PPO {preset} model: {e:#}");
+            // A model left by an earlier run must not be mistaken for this run's.
+            let _ = std::fs::remove_file(&model_path);
+            result.train_error = Some(format!("{e:#}"));
+            return Ok(Ok((result, 0.0)));
+        }
+    };
+    let meta = model.metadata();
+    if meta.iterations != iterations || meta.target != target || meta.preset != Some(preset) {
+        anyhow::bail!(
+            "{}: the model holds {} iterations of {} ({:?}), not {iterations} of {target} ({preset})",
+            model_path.display(),
+            meta.iterations,
+            meta.target,
+            meta.preset
+        );
+    }
+    result.final_batch_reward = meta.final_mean_reward;
+    let t_pictures = Instant::now();
+    let log = log_path(&model_path);
+    let csv =
+        std::fs::read_to_string(&log).with_context(|| format!("cannot read {}", log.display()))?;
+    write_figure(
+        &dir.join(format!("train-ppo-{preset}.png")),
+        &training_figure(&format!("{target}/ppo-{preset}.train.csv"), &csv)?,
+    )?;
+    let pictures_s = t_pictures.elapsed().as_secs_f64();
+    let mut reports = [None, None, None];
+    for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
+        let (report, seconds) = run_eval(
+            config,
+            target,
+            EvalPolicy::Ppo {
+                model: &model,
+                sample: false,
+            },
+            EvalConfig {
+                episodes: budget.episodes,
+                vary_blanket,
+                vary_body,
+            },
+            dir,
+            &format!("ppo-{preset}-{condition}"),
+            Some(&model_path),
+        )?;
+        result.eval_s += seconds;
+        *slot = Some(EvalStats::of(&report));
+    }
+    [result.original, result.vary_blanket, result.vary_body] = reports;
+    Ok(Ok((result, pictures_s)))
+}
+
+/// Runs the whole pipeline for one target into `dir`; `Ok(Err(code))` when the collection or a PPO training was
+/// interrupted.
 fn run_target(
     config: &Config,
     target: Target,
@@ -539,12 +830,7 @@ fn run_target(
     };
     let mut model_reports: [Option<EvalReport>; 3] = [None, None, None];
     if let Some(m) = &model {
-        let conditions = [
-            ("original", false, false),
-            ("vary-blanket", true, false),
-            ("vary-body", false, true),
-        ];
-        for (slot, (name, blanket, body)) in model_reports.iter_mut().zip(conditions) {
+        for (slot, (name, blanket, body)) in model_reports.iter_mut().zip(CONDITIONS) {
             let (report, seconds) = run_eval(
                 &config,
                 target,
@@ -556,6 +842,18 @@ fn run_target(
             )?;
             times.eval_s += seconds;
             *slot = Some(report);
+        }
+    }
+    let mut ppo = Vec::new();
+    for &preset in &budget.ppo_presets {
+        match run_ppo(&config, target, preset, budget, dir, json_output)? {
+            Ok((r, pictures_s)) => {
+                times.ppo_train_s += r.train_s;
+                times.ppo_eval_s += r.eval_s;
+                times.pictures_s += pictures_s;
+                ppo.push(r);
+            }
+            Err(code) => return Ok(Err(code)),
         }
     }
     let (random, seconds) = run_eval(
@@ -617,6 +915,7 @@ fn run_target(
         original,
         vary_blanket,
         vary_body,
+        ppo,
         random: EvalStats::of(&random),
         oracle: EvalStats::of(&oracle),
         picture,
@@ -630,6 +929,76 @@ fn paper_row(target: Target) -> Option<(f64, f64, f64)> {
         .iter()
         .find(|p| p.0 == target)
         .map(|p| (p.1, p.2, p.3))
+}
+
+/// The paper's PPO row for `target`, if it is one of the paper's six.
+fn paper_ppo_row(target: Target) -> Option<(f64, f64, f64)> {
+    PAPER_PPO
+        .iter()
+        .find(|p| p.0 == target)
+        .map(|p| (p.1, p.2, p.3))
+}
+
+/// The PPO result of `preset` on a target, if that preset was run.
+fn ppo_of(r: &TargetResult, preset: Preset) -> Option<&PpoResult> {
+    r.ppo.iter().find(|p| p.preset == preset)
+}
+
+/// Why a target's PPO policy falls short of the paper's PPO: its training budget against the paper's, what the
+/// last training batch reached, and the oracle (whether the task itself is solvable here).
+fn ppo_shortfall_note(r: &TargetResult, p: &PpoResult, budget: &Budget) -> Option<String> {
+    let (paper_f1, _, _) = paper_ppo_row(r.target)?;
+    let ours = p.original.as_ref().map(|e| e.mean_f1);
+    if ours.is_some_and(|f| f >= paper_f1 - SHORTFALL_F1) {
+        return None;
+    }
+    let mut why = Vec::new();
+    if let Some(e) = &p.train_error {
+        why.push(format!("no PPO policy was trained ({e})"));
+    }
+    let share = 100.0 * p.rollouts as f64 / PAPER_PPO_ROLLOUTS as f64;
+    if p.rollouts < PAPER_PPO_ROLLOUTS {
+        why.push(format!(
+            "it trained on {} rollouts ({} x {} per iteration), {share:.1} % of the paper's {PAPER_PPO_ROLLOUTS}: PPO learns \
+             from its own samples, so a cut budget leaves it near its initial policy; more --ppo-rollouts would close \
+             this part",
+            p.rollouts,
+            p.iterations,
+            p.rollouts / p.iterations.max(1) as u64
+        ));
+    } else {
+        why.push(format!(
+            "it trained on the paper's budget ({} rollouts in {} iterations), so the gap is not the budget's",
+            p.rollouts, p.iterations
+        ));
+    }
+    if let Some(m) = p.final_batch_reward {
+        why.push(format!(
+            "its last training batch (sampled actions) averaged reward {m:.1}"
+        ));
+    }
+    if r.oracle.mean_f1 < paper_f1 - SHORTFALL_F1 {
+        why.push(format!(
+            "even the per-pose CMA-ES oracle reaches only F1 {:.2} here, so the simulated task itself is harder than \
+             in the paper's PyBullet scene and no policy can close the whole gap",
+            r.oracle.mean_f1
+        ));
+    } else {
+        why.push(format!(
+            "the oracle reaches F1 {:.2}, so the task is solvable here and the gap is the PPO policy's",
+            r.oracle.mean_f1
+        ));
+    }
+    if budget.quick {
+        why.push("this is a smoke-run budget".into());
+    }
+    Some(format!(
+        "- **{}, PPO {}**: F1 {} against the paper's PPO {paper_f1:.2}: {}.",
+        r.target,
+        p.preset,
+        ours.map_or("-".into(), |f| format!("{f:.2}")),
+        why.join("; ")
+    ))
 }
 
 fn f1_cell(e: &Option<EvalStats>) -> String {
@@ -695,7 +1064,7 @@ fn shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
         why.push("this is a smoke-run budget".into());
     }
     Some(format!(
-        "- **{}**: F1 {} against the paper's {paper_f1:.2}: {}.",
+        "- **{}, supervised**: F1 {} against the paper's {paper_f1:.2}: {}.",
         r.target,
         ours.map_or("-".into(), |f| format!("{f:.2}")),
         why.join("; ")
@@ -715,10 +1084,18 @@ pub fn results_markdown(
     if budget.quick {
         let _ = writeln!(
             md,
-            "> **Smoke run (`--quick`).** The collection budget below is cut {:.0}-fold from the paper's and the \
+            "> **Smoke run (`--quick`).** The collection budget below is cut {:.0}-fold from the paper's, {}the \
              evaluation {:.0}-fold, so these numbers show that the pipeline works end to end, not what the method \
              achieves. The full run is the same command without `--quick`.\n",
             PAPER_COLLECT_ROLLOUTS as f64 / budget.collect_rollouts.max(1) as f64,
+            if budget.ppo_presets.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "PPO training {:.0}-fold and ",
+                    PAPER_PPO_ROLLOUTS as f64 / budget.ppo_rollouts.max(1) as f64
+                )
+            },
             PAPER_EPISODES as f64 / budget.episodes.max(1) as f64
         );
     }
@@ -776,40 +1153,94 @@ pub fn results_markdown(
     );
     let _ = writeln!(
         md,
-        "| training | {} epochs, batch 8, Adam 1e-3, pairs with reward > {}, 10 % of poses held out | 100 epochs, batch 8, Adam 1e-3, reward > 90 |\n",
+        "| training | {} epochs, batch 8, Adam 1e-3, pairs with reward > {}, 10 % of poses held out | 100 epochs, batch 8, Adam 1e-3, reward > 90 |",
         budget.epochs, budget.min_reward
     );
-
-    let _ = writeln!(
-        md,
-        "## Supervised policy against the paper (original conditions)\n"
-    );
-    let _ = writeln!(
-        md,
-        "Paper: the CMA-ES-data policy of reference.md §14.1 (100 trials). Ours: mean over {} seeded episodes; \
-         reward as mean (+-population std). Random: uniform actions, {} episodes. Oracle: CMA-ES on each \
-         evaluation pose itself (the ceiling of the data), {} episodes of at most {} rollouts.\n",
-        budget.episodes, budget.episodes, budget.oracle_episodes, budget.oracle_rollouts
-    );
-    let _ = writeln!(
-        md,
-        "| target | paper F1 | ours F1 | paper reward | ours reward | random F1 | random reward | oracle F1 | oracle reward |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
-    for r in results {
-        let (pf1, pr) = paper_row(r.target).map_or(("-".into(), "-".into()), |(f, m, s)| {
-            (format!("{f:.2}"), format!("{m:.1} (+-{s:.1})"))
-        });
+    if budget.ppo_presets.is_empty() {
         let _ = writeln!(
             md,
-            "| {} | {pf1} | {} | {pr} | {} | {:.2} | {} | {:.2} | {} |",
+            "| PPO training rollouts per target and preset | none (--ppo-presets none) | {PAPER_PPO_ROLLOUTS} |"
+        );
+    }
+    for &p in &budget.ppo_presets {
+        let c = PpoConfig::preset(p);
+        let iterations = ppo_iterations(budget.ppo_rollouts, p).unwrap_or(u32::MAX);
+        let _ = writeln!(
+            md,
+            "| PPO training rollouts per target, preset {p} | {} ({iterations} x {} per iteration, {} epochs, lr {:e}) | {PAPER_PPO_ROLLOUTS} (157 x 32 = 5,024 in its checkpoints, 50 epochs, lr 5e-5) |",
+            iterations as u64 * c.rollouts_per_iteration as u64,
+            c.rollouts_per_iteration,
+            c.epochs,
+            c.learning_rate
+        );
+    }
+    let _ = writeln!(md);
+
+    let _ = writeln!(md, "## Against the paper (original conditions)\n");
+    let ppo_text = if budget.ppo_presets.is_empty() {
+        "PPO was not run (--ppo-presets none).".to_string()
+    } else {
+        format!(
+            "Paper PPO: its PPO policy (reference.md §14.1, 100 trials, 5,000 training rollouts). Ours PPO: the \
+             deterministic mean action of the policy trained with each preset ({}) on {} rollouts (rounded up to \
+             whole iterations, see the budget), on the same episodes.",
+            budget
+                .ppo_presets
+                .iter()
+                .map(|p| p.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            budget.ppo_rollouts
+        )
+    };
+    let _ = writeln!(
+        md,
+        "Paper supervised: the CMA-ES-data policy of reference.md §14.1 (100 trials). Ours supervised: mean over {} \
+         seeded episodes. {ppo_text} Random: uniform actions, {} episodes. Oracle: CMA-ES on each evaluation pose \
+         itself (the ceiling of the data), {} episodes of at most {} rollouts. Rewards as mean (+-population std).\n",
+        budget.episodes, budget.episodes, budget.oracle_episodes, budget.oracle_rollouts
+    );
+    let ppo_heads: String = budget
+        .ppo_presets
+        .iter()
+        .map(|p| format!(" ours PPO {p} F1 |"))
+        .collect();
+    let ppo_paper_head = if budget.ppo_presets.is_empty() {
+        ""
+    } else {
+        " paper PPO F1 |"
+    };
+    let columns = 5 + budget.ppo_presets.len() + usize::from(!budget.ppo_presets.is_empty());
+    let _ = writeln!(
+        md,
+        "| target | paper supervised F1 | ours supervised F1 |{ppo_paper_head}{ppo_heads} random F1 | oracle F1 |\n|{}",
+        "---|".repeat(columns)
+    );
+    for r in results {
+        let mut row = format!(
+            "| {} | {} | {} |",
             r.target,
-            model_f1_cell(r),
-            r.original.as_ref().map_or("-".into(), reward_cell),
-            r.random.mean_f1,
-            reward_cell(&r.random),
-            r.oracle.mean_f1,
-            reward_cell(&r.oracle)
+            paper_row(r.target).map_or("-".into(), |p| format!("{:.2}", p.0)),
+            model_f1_cell(r)
+        );
+        if !budget.ppo_presets.is_empty() {
+            let _ = write!(
+                row,
+                " {} |",
+                paper_ppo_row(r.target).map_or("-".into(), |p| format!("{:.2}", p.0))
+            );
+            for &p in &budget.ppo_presets {
+                let _ = write!(
+                    row,
+                    " {} |",
+                    f1_cell(&ppo_of(r, p).and_then(|x| x.original.clone()))
+                );
+            }
+        }
+        let _ = writeln!(
+            md,
+            "{row} {:.2} | {:.2} |",
+            r.random.mean_f1, r.oracle.mean_f1
         );
     }
     if results.iter().any(|r| r.fallback.is_some()) {
@@ -821,16 +1252,62 @@ pub fn results_markdown(
             budget.min_reward
         );
     }
-    let _ = writeln!(md, "\n## Robustness (the model under varied conditions)\n");
+    let ppo_heads: String = budget
+        .ppo_presets
+        .iter()
+        .map(|p| format!(" ours PPO {p} reward |"))
+        .collect();
+    let ppo_paper_head = if budget.ppo_presets.is_empty() {
+        ""
+    } else {
+        " paper PPO reward |"
+    };
     let _ = writeln!(
         md,
-        "| target | original F1 | varied blanket F1 | varied body F1 | original reward | varied blanket reward | varied body reward |\n|---|---|---|---|---|---|---|"
+        "\n| target | paper supervised reward | ours supervised reward |{ppo_paper_head}{ppo_heads} random reward | oracle reward |\n|{}",
+        "---|".repeat(columns)
     );
+    let paper_reward =
+        |p: Option<(f64, f64, f64)>| p.map_or("-".into(), |(_, m, s)| format!("{m:.1} (+-{s:.1})"));
     for r in results {
-        let rw = |e: &Option<EvalStats>| e.as_ref().map_or("-".into(), reward_cell);
+        let mut row = format!(
+            "| {} | {} | {} |",
+            r.target,
+            paper_reward(paper_row(r.target)),
+            r.original.as_ref().map_or("-".into(), reward_cell)
+        );
+        if !budget.ppo_presets.is_empty() {
+            let _ = write!(row, " {} |", paper_reward(paper_ppo_row(r.target)));
+            for &p in &budget.ppo_presets {
+                let _ = write!(
+                    row,
+                    " {} |",
+                    ppo_of(r, p)
+                        .and_then(|x| x.original.as_ref())
+                        .map_or("-".into(), reward_cell)
+                );
+            }
+        }
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "{row} {} | {} |",
+            reward_cell(&r.random),
+            reward_cell(&r.oracle)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Robustness (each policy under varied conditions)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| target | policy | original F1 | varied blanket F1 | varied body F1 | original reward | varied blanket reward | varied body reward |\n|---|---|---|---|---|---|---|---|"
+    );
+    let rw = |e: &Option<EvalStats>| e.as_ref().map_or("-".into(), reward_cell);
+    for r in results {
+        let _ = writeln!(
+            md,
+            "| {} | supervised | {} | {} | {} | {} | {} | {} |",
             r.target,
             f1_cell(&r.original),
             f1_cell(&r.vary_blanket),
@@ -839,6 +1316,20 @@ pub fn results_markdown(
             rw(&r.vary_blanket),
             rw(&r.vary_body)
         );
+        for p in &r.ppo {
+            let _ = writeln!(
+                md,
+                "| {} | PPO {} | {} | {} | {} | {} | {} | {} |",
+                r.target,
+                p.preset,
+                f1_cell(&p.original),
+                f1_cell(&p.vary_blanket),
+                f1_cell(&p.vary_body),
+                rw(&p.original),
+                rw(&p.vary_blanket),
+                rw(&p.vary_body)
+            );
+        }
     }
     let _ = writeln!(md, "\n## Data and training\n");
     let _ = writeln!(
@@ -868,20 +1359,50 @@ pub fn results_markdown(
             c.pairs_above_filter
         );
     }
+    if !budget.ppo_presets.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nPPO (`bedding train --algo ppo`, fresh random poses each iteration; the paper: {PAPER_PPO_ROLLOUTS} \
+             rollouts, 5,024 in its checkpoints):\n\n\
+             | target | preset | iterations | rollouts | resumed from iteration | last batch mean reward (sampled) | train s (this run) | eval s |\n|---|---|---|---|---|---|---|---|"
+        );
+        for r in results {
+            for p in &r.ppo {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} |",
+                    r.target,
+                    p.preset,
+                    p.iterations,
+                    p.rollouts,
+                    p.resumed_iterations,
+                    match (&p.train_error, p.final_batch_reward) {
+                        (Some(e), _) => format!("no model: {e}"),
+                        (None, Some(m)) => format!("{m:.1}"),
+                        (None, None) => "-".into(),
+                    },
+                    p.train_s,
+                    p.eval_s
+                );
+            }
+        }
+    }
     let _ = writeln!(md, "\n## Wall time per stage (seconds)\n");
     let _ = writeln!(
         md,
-        "| target | collect | train | eval (3 conditions) | random | oracle | pictures | total |\n|---|---|---|---|---|---|---|---|"
+        "| target | collect | train | eval (3 conditions) | PPO train (all presets) | PPO eval (all presets, 3 conditions) | random | oracle | pictures | total |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in results {
         let t = &r.times;
         let _ = writeln!(
             md,
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
             r.target,
             t.collect_s,
             t.train_s,
             t.eval_s,
+            t.ppo_train_s,
+            t.ppo_eval_s,
             t.random_s,
             t.oracle_s,
             t.pictures_s,
@@ -890,20 +1411,24 @@ pub fn results_markdown(
     }
     let _ = writeln!(
         md,
-        "\nWhole run: {total_s:.0} s ({:.1} min) on {} threads. A resumed collection counts only the part simulated \
-         in this run.\n",
+        "\nWhole run: {total_s:.0} s ({:.1} min) on {} threads. A resumed collection or PPO checkpoint counts only the \
+         part simulated in this run.\n",
         total_s / 60.0,
         rayon::current_num_threads()
     );
     let notes: Vec<String> = results
         .iter()
-        .filter_map(|r| shortfall_note(r, budget))
+        .flat_map(|r| {
+            std::iter::once(shortfall_note(r, budget))
+                .chain(r.ppo.iter().map(|p| ppo_shortfall_note(r, p, budget)))
+        })
+        .flatten()
         .collect();
     let _ = writeln!(md, "## Where we fall short of the paper\n");
     if notes.is_empty() {
         let _ = writeln!(
             md,
-            "Every target is within {SHORTFALL_F1} F1 of the paper (or above it).\n"
+            "Every policy on every target is within {SHORTFALL_F1} F1 of the paper (or above it).\n"
         );
     } else {
         for n in notes {
@@ -938,6 +1463,17 @@ pub fn results_markdown(
                  [eval varied blanket]({t}/eval-vary-blanket.png), [eval varied body]({t}/eval-vary-body.png)"
             );
         }
+        for p in &r.ppo {
+            let pr = p.preset;
+            if p.original.is_some() {
+                let _ = write!(
+                    md,
+                    ", [PPO {pr} training]({t}/train-ppo-{pr}.png), [PPO {pr} original]({t}/eval-ppo-{pr}-original.png), \
+                     [PPO {pr} varied blanket]({t}/eval-ppo-{pr}-vary-blanket.png), \
+                     [PPO {pr} varied body]({t}/eval-ppo-{pr}-vary-body.png)"
+                );
+            }
+        }
         let _ = writeln!(
             md,
             ", [random]({t}/eval-random.png), [oracle]({t}/eval-oracle.png).\n"
@@ -946,13 +1482,38 @@ pub fn results_markdown(
     md
 }
 
-/// F1 and reward per target as grouped bars: the paper, the model in three conditions, random and oracle.
+/// Colour of the paper's PPO bars: a lighter grey than its supervised bars (`PALETTE[7]`).
+const PAPER_PPO_COLOR: [u8; 3] = [190, 190, 190];
+
+/// F1 and reward per target as grouped bars: the paper's supervised policy, ours in three conditions, the paper's
+/// PPO and ours per preset (original conditions), random and oracle.
 pub fn summary_figure(results: &[TargetResult], budget: &Budget) -> Figure {
     let names: Vec<String> = results.iter().map(|r| r.target.to_string()).collect();
     let groups = |f: &dyn Fn(&EvalStats) -> f64, paper: &dyn Fn((f64, f64, f64)) -> f64| {
-        vec![
+        let mut ppo = Vec::new();
+        if !budget.ppo_presets.is_empty() {
+            ppo.push(BarGroup {
+                label: "paper PPO".into(),
+                color: PAPER_PPO_COLOR,
+                values: results
+                    .iter()
+                    .map(|r| paper_ppo_row(r.target).map(paper))
+                    .collect(),
+            });
+        }
+        for (i, &p) in budget.ppo_presets.iter().enumerate() {
+            ppo.push(BarGroup {
+                label: format!("PPO {p}"),
+                color: PALETTE[5 + i % 2],
+                values: results
+                    .iter()
+                    .map(|r| ppo_of(r, p).and_then(|x| x.original.as_ref()).map(f))
+                    .collect(),
+            });
+        }
+        let mut groups = vec![
             BarGroup {
-                label: "paper (CMA-ES data)".into(),
+                label: "paper supervised".into(),
                 color: PALETTE[7],
                 values: results
                     .iter()
@@ -960,12 +1521,12 @@ pub fn summary_figure(results: &[TargetResult], budget: &Budget) -> Figure {
                     .collect(),
             },
             BarGroup {
-                label: "ours".into(),
+                label: "supervised".into(),
                 color: PALETTE[0],
                 values: results.iter().map(|r| r.original.as_ref().map(f)).collect(),
             },
             BarGroup {
-                label: "ours, varied blanket".into(),
+                label: "varied blanket".into(),
                 color: PALETTE[1],
                 values: results
                     .iter()
@@ -973,13 +1534,16 @@ pub fn summary_figure(results: &[TargetResult], budget: &Budget) -> Figure {
                     .collect(),
             },
             BarGroup {
-                label: "ours, varied body".into(),
+                label: "varied body".into(),
                 color: PALETTE[4],
                 values: results
                     .iter()
                     .map(|r| r.vary_body.as_ref().map(f))
                     .collect(),
             },
+        ];
+        groups.extend(ppo);
+        groups.extend([
             BarGroup {
                 label: "random".into(),
                 color: PALETTE[3],
@@ -990,20 +1554,27 @@ pub fn summary_figure(results: &[TargetResult], budget: &Budget) -> Figure {
                 color: PALETTE[2],
                 values: results.iter().map(|r| Some(f(&r.oracle))).collect(),
             },
-        ]
+        ]);
+        groups
     };
     let title = format!(
-        "bedding reproduce{}: {} collection rollouts, {} episodes per target",
+        "bedding reproduce{}: {} collection rollouts{}, {} episodes per target",
         if budget.quick {
             " --quick (smoke run)"
         } else {
             ""
         },
         budget.collect_rollouts,
+        if budget.ppo_presets.is_empty() {
+            String::new()
+        } else {
+            format!(", {} PPO rollouts per preset", budget.ppo_rollouts)
+        },
         budget.episodes
     );
-    // Wide enough for six targets of six bars and a one-row legend.
-    let width = (160 * results.len() as u32 + 200).clamp(1280, crate::plot::MAX_PANEL_WIDTH_PX);
+    // Wide enough for six targets of nine bars and a one-row legend of nine entries beside the longer panel
+    // title ("mean reward per target").
+    let width = (200 * results.len() as u32 + 200).clamp(1600, crate::plot::MAX_PANEL_WIDTH_PX);
     let f1 = grouped_bars(
         &title,
         width,
@@ -1048,7 +1619,7 @@ pub fn run(
             .map(|t| super::parse_target(t).map_err(|e| anyhow::anyhow!("--targets: {e}")))
             .collect::<Result<_>>()?
     };
-    let budget = Budget::from_args(args, &config.collect);
+    let budget = Budget::from_args(args, &config.collect)?;
     if budget.episodes == 0 || budget.oracle_episodes == 0 {
         anyhow::bail!("--episodes and --oracle-episodes must be at least 1");
     }
@@ -1106,10 +1677,31 @@ pub fn run(
         println!("{v}");
     } else {
         println!("wrote {}", results_md.display());
-        println!("target            paper F1  ours F1  random F1  oracle F1");
+        let ppo_heads: String = budget
+            .ppo_presets
+            .iter()
+            .map(|p| format!("  {:>9}", format!("PPO {p}")))
+            .collect();
+        let paper_ppo_head = if budget.ppo_presets.is_empty() {
+            ""
+        } else {
+            "  paper PPO"
+        };
+        println!(
+            "target            paper F1  ours F1{paper_ppo_head}{ppo_heads}  random F1  oracle F1"
+        );
         for r in &results {
+            let mut ppo_cells = String::new();
+            if !budget.ppo_presets.is_empty() {
+                let paper = paper_ppo_row(r.target).map_or("-".into(), |p| format!("{:.2}", p.0));
+                let _ = write!(ppo_cells, "  {paper:>9}");
+                for &p in &budget.ppo_presets {
+                    let cell = f1_cell(&ppo_of(r, p).and_then(|x| x.original.clone()));
+                    let _ = write!(ppo_cells, "  {cell:>9}");
+                }
+            }
             println!(
-                "{:<17} {:>8}  {:>7}  {:>9.2}  {:>9.2}",
+                "{:<17} {:>8}  {:>7}{ppo_cells}  {:>9.2}  {:>9.2}",
                 r.target.to_string(),
                 paper_row(r.target).map_or("-".into(), |p| format!("{:.2}", p.0)),
                 f1_cell(&r.original),
@@ -1136,6 +1728,24 @@ mod tests {
             oracle_episodes: None,
             oracle_rollouts: None,
             min_reward: 90.0,
+            ppo_presets: vec!["paper".into(), "tuned".into()],
+            ppo_rollouts: None,
+        }
+    }
+
+    fn ppo(preset: Preset, f1: Option<f64>) -> PpoResult {
+        PpoResult {
+            preset,
+            iterations: 1,
+            rollouts: 32,
+            resumed_iterations: 0,
+            final_batch_reward: f1.map(|_| 20.0),
+            train_error: f1.is_none().then(|| "policy diverged".to_string()),
+            original: f1.map(|f| stats(f, 30.0)),
+            vary_blanket: f1.map(|f| stats(f, 20.0)),
+            vary_body: f1.map(|f| stats(f, 25.0)),
+            train_s: 1.0,
+            eval_s: 1.0,
         }
     }
 
@@ -1172,6 +1782,10 @@ mod tests {
             original: ours.map(|f| stats(f, 50.0)),
             vary_blanket: ours.map(|f| stats(f, 40.0)),
             vary_body: ours.map(|f| stats(f, 45.0)),
+            ppo: vec![
+                ppo(Preset::Paper, ours.map(|f| f - 0.5)),
+                ppo(Preset::Tuned, Some(0.5)),
+            ],
             random: stats(0.2, -100.0),
             oracle: stats(oracle, 90.0),
             picture: None,
@@ -1182,7 +1796,7 @@ mod tests {
     #[test]
     fn the_full_budget_is_the_papers_and_quick_cuts_it() {
         let collect = CollectConfig::default();
-        let full = Budget::from_args(&args(false), &collect);
+        let full = Budget::from_args(&args(false), &collect).unwrap();
         assert_eq!(
             (
                 full.collect_rollouts,
@@ -1197,7 +1811,7 @@ mod tests {
                 collect.max_rollouts_per_pose
             )
         );
-        let quick = Budget::from_args(&args(true), &collect);
+        let quick = Budget::from_args(&args(true), &collect).unwrap();
         assert_eq!(
             (
                 quick.collect_rollouts,
@@ -1215,8 +1829,49 @@ mod tests {
                 ..args(true)
             },
             &collect,
-        );
+        )
+        .unwrap();
         assert_eq!(overridden.episodes, 7);
+        assert_eq!(
+            (full.ppo_presets.as_slice(), full.ppo_rollouts),
+            (
+                [Preset::Paper, Preset::Tuned].as_slice(),
+                PAPER_PPO_ROLLOUTS
+            )
+        );
+        assert_eq!(quick.ppo_rollouts, QUICK_PPO_ROLLOUTS);
+        // The paper's 5,000 rollouts are 157 iterations of 32 (5,024, as its checkpoints hold).
+        assert_eq!(ppo_iterations(PAPER_PPO_ROLLOUTS, Preset::Paper), Some(157));
+        assert_eq!(ppo_iterations(QUICK_PPO_ROLLOUTS, Preset::Tuned), Some(1));
+        assert_eq!(ppo_iterations(33, Preset::Tuned), Some(2));
+    }
+
+    #[test]
+    fn ppo_presets_parse_none_and_refuse_unknown_repeated_or_mixed_names() {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            parse_ppo_presets(&names(&["tuned", "paper"])).unwrap(),
+            [Preset::Tuned, Preset::Paper]
+        );
+        assert!(parse_ppo_presets(&names(&["none"])).unwrap().is_empty());
+        for (bad, needle) in [
+            (&["bogus"][..], "unknown preset \"bogus\""),
+            (&["paper", "paper"][..], "paper is given twice"),
+            (&["none", "tuned"][..], "none cannot be combined"),
+            (&[][..], "give paper, tuned or none"),
+        ] {
+            let e = parse_ppo_presets(&names(bad)).unwrap_err().to_string();
+            assert!(
+                e.starts_with("--ppo-presets: ") && e.contains(needle),
+                "{e}"
+            );
+        }
+        let zero = ReproduceArgs {
+            ppo_rollouts: Some(0),
+            ..args(true)
+        };
+        let e = Budget::from_args(&zero, &CollectConfig::default()).unwrap_err();
+        assert_eq!(e.to_string(), "--ppo-rollouts must be at least 1");
     }
 
     #[test]
@@ -1225,12 +1880,14 @@ mod tests {
             targets: vec!["left-arm".into(), "upper-body".into()],
             oracle_episodes: Some(4),
             min_reward: 50.0,
+            ppo_presets: vec!["tuned".into()],
+            ppo_rollouts: Some(96),
             ..args(true)
         };
         assert_eq!(
             command_line(&a, Some(Path::new("c.toml")), Some(7)),
             "bedding --config c.toml --seed 7 reproduce --targets left-arm,upper-body --quick \
-             --oracle-episodes 4 --min-reward 50 --out results"
+             --oracle-episodes 4 --min-reward 50 --ppo-presets tuned --ppo-rollouts 96 --out results"
         );
         assert_eq!(
             command_line(&args(false), None, None),
@@ -1242,11 +1899,13 @@ mod tests {
     fn the_paper_table_covers_the_six_paper_targets_in_order() {
         let targets: Vec<Target> = PAPER_CMAES.iter().map(|p| p.0).collect();
         assert_eq!(targets, Target::PAPER);
+        let targets: Vec<Target> = PAPER_PPO.iter().map(|p| p.0).collect();
+        assert_eq!(targets, Target::PAPER);
     }
 
     #[test]
     fn shortfall_notes_blame_the_task_when_the_oracle_also_falls_short() {
-        let budget = Budget::from_args(&args(false), &CollectConfig::default());
+        let budget = Budget::from_args(&args(false), &CollectConfig::default()).unwrap();
         // Within 0.05 of the paper (0.96): no note.
         assert!(shortfall_note(&result(Target::UpperBody, Some(0.93), 0.98), &budget).is_none());
         let policy_gap =
@@ -1268,12 +1927,57 @@ mod tests {
     }
 
     #[test]
+    fn ppo_shortfall_notes_name_the_budget_the_oracle_and_a_failed_training() {
+        let budget = Budget::from_args(&args(false), &CollectConfig::default()).unwrap();
+        let r = result(Target::LowerLegs, Some(0.9), 0.99);
+        // Tuned reaches 0.5 against the paper's PPO 0.86 on 32 of 5000 rollouts, and the oracle solves the task.
+        let note = ppo_shortfall_note(&r, &r.ppo[1], &budget).unwrap();
+        assert!(
+            note.starts_with("- **lower-legs, PPO tuned**: F1 0.50 against the paper's PPO 0.86"),
+            "{note}"
+        );
+        assert!(
+            note.contains("32 rollouts (1 x 32 per iteration), 0.6 % of the paper's 5000"),
+            "{note}"
+        );
+        assert!(note.contains("the gap is the PPO policy's"), "{note}");
+        assert!(!note.contains("smoke-run"), "{note}");
+        // Within 0.05 of the paper's PPO: no note.
+        let close = PpoResult {
+            original: Some(stats(0.83, 70.0)),
+            ..r.ppo[1].clone()
+        };
+        assert!(ppo_shortfall_note(&r, &close, &budget).is_none());
+        let hard = result(Target::RightLowerLeg, Some(0.3), 0.4);
+        let note = ppo_shortfall_note(&hard, &hard.ppo[1], &budget).unwrap();
+        assert!(
+            note.contains("even the per-pose CMA-ES oracle reaches only F1 0.40"),
+            "{note}"
+        );
+        let failed = result(Target::LeftArm, None, 0.3);
+        let note = ppo_shortfall_note(&failed, &failed.ppo[0], &budget).unwrap();
+        assert!(note.contains("F1 - against the paper's PPO 0.35"), "{note}");
+        assert!(
+            note.contains("no PPO policy was trained (policy diverged)"),
+            "{note}"
+        );
+        assert!(
+            ppo_shortfall_note(
+                &result(Target::RightArm, Some(0.1), 0.1),
+                &r.ppo[1],
+                &budget
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
     fn the_markdown_holds_the_table_the_budget_and_the_smoke_run_warning() {
         let results = [
             result(Target::UpperBody, Some(0.95), 0.98),
             result(Target::LeftArm, None, 0.3),
         ];
-        let quick = Budget::from_args(&args(true), &CollectConfig::default());
+        let quick = Budget::from_args(&args(true), &CollectConfig::default()).unwrap();
         let md = results_markdown(
             &results,
             &quick,
@@ -1282,14 +1986,55 @@ mod tests {
             12.0,
         );
         assert!(md.contains("**Smoke run (`--quick`).**"));
-        assert!(md.contains("cut 33-fold"));
         assert!(
-            md.contains("| upper-body | 0.96 | 0.95 | 91.5 (+-4.6) | 50.0 (+-1.0) |"),
+            md.contains("cut 33-fold from the paper's, PPO training 156-fold and"),
             "{md}"
         );
-        assert!(md.contains("| left-arm | 0.20 | - |"), "{md}");
+        for row in [
+            // F1: paper supervised, ours supervised, paper PPO, ours PPO paper and tuned, random, oracle.
+            "| target | paper supervised F1 | ours supervised F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |\n|---|---|---|---|---|---|---|---|",
+            "| upper-body | 0.96 | 0.95 | 0.96 | 0.45 | 0.50 | 0.20 | 0.98 |",
+            "| left-arm | 0.20 | - | 0.35 | - | 0.50 | 0.20 | 0.30 |",
+            "| upper-body | 91.5 (+-4.6) | 50.0 (+-1.0) | 92.9 (+-3.4) | 30.0 (+-1.0) | 30.0 (+-1.0) | -100.0 (+-1.0) | 90.0 (+-1.0) |",
+            "| upper-body | PPO tuned | 0.50 | 0.50 | 0.50 | 30.0 (+-1.0) | 20.0 (+-1.0) | 25.0 (+-1.0) |",
+            "| PPO training rollouts per target, preset tuned | 32 (1 x 32 per iteration, 50 epochs, lr 5e-5) | 5000 (157 x 32 = 5,024 in its checkpoints, 50 epochs, lr 5e-5) |",
+            "| upper-body | paper | 1 | 32 | 0 | 20.0 | 1.0 | 1.0 |",
+            "| left-arm | paper | 1 | 32 | 0 | no model: policy diverged | 1.0 | 1.0 |",
+            "| target | collect | train | eval (3 conditions) | PPO train (all presets) | PPO eval (all presets, 3 conditions) |",
+            "- **upper-body, PPO tuned**: F1 0.50 against the paper's PPO 0.96",
+            "[PPO tuned original](upper-body/eval-ppo-tuned-original.png)",
+        ] {
+            assert!(md.contains(row), "lacks {row:?}:\n{md}");
+        }
+        // No PPO links for a preset without a model.
+        assert!(!md.contains("left-arm/eval-ppo-paper-original.png"), "{md}");
         assert!(md.contains("configuration the defaults"));
-        let full = Budget::from_args(&args(false), &CollectConfig::default());
+        let no_ppo = Budget::from_args(
+            &ReproduceArgs {
+                ppo_presets: vec!["none".into()],
+                ..args(true)
+            },
+            &CollectConfig::default(),
+        )
+        .unwrap();
+        let results_no_ppo = results.clone().map(|r| TargetResult { ppo: vec![], ..r });
+        let md = results_markdown(&results_no_ppo, &no_ppo, "c", &Config::default(), 1.0);
+        assert!(
+            md.contains("| upper-body | 0.96 | 0.95 | 0.20 | 0.98 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "| PPO training rollouts per target and preset | none (--ppo-presets none) | 5000 |"
+            ),
+            "{md}"
+        );
+        assert!(!md.contains("paper PPO"), "{md}");
+        assert!(
+            md.contains("cut 33-fold from the paper's, the evaluation 10-fold"),
+            "{md}"
+        );
+        let full = Budget::from_args(&args(false), &CollectConfig::default()).unwrap();
         let md = results_markdown(
             &results,
             &full,
@@ -1306,12 +2051,20 @@ mod tests {
             result(Target::UpperBody, Some(0.95), 0.98),
             result(Target::LeftArm, None, 0.3),
         ];
-        let budget = Budget::from_args(&args(true), &CollectConfig::default());
+        let budget = Budget::from_args(&args(true), &CollectConfig::default()).unwrap();
         let f = summary_figure(&results, &budget);
         assert_eq!(f.panels.len(), 2);
         let bars: usize = f.panels[0].series.iter().map(|s| s.points.len()).sum();
-        // Paper 2, ours 1 in each of three conditions, random 2, oracle 2.
-        assert_eq!(bars, 2 + 3 + 2 + 2);
+        // Paper supervised 2, ours 1 in each of three conditions, paper PPO 2, PPO paper 1 (left-arm has no model),
+        // PPO tuned 2, random 2, oracle 2.
+        assert_eq!(bars, 2 + 3 + 2 + 1 + 2 + 2 + 2);
         assert!(render_png(&f).is_ok());
+        let no_ppo = Budget {
+            ppo_presets: vec![],
+            ..budget
+        };
+        let f = summary_figure(&results, &no_ppo);
+        let bars: usize = f.panels[0].series.iter().map(|s| s.points.len()).sum();
+        assert_eq!(bars, 2 + 3 + 2 + 2);
     }
 }

@@ -152,6 +152,39 @@ struct CliCheckpoint {
     run: Checkpoint,
 }
 
+/// Reads the checkpoint `ckpt_file` and checks that it belongs to a run of this target, preset, PPO settings,
+/// seed and simulator configuration (`task_json`, the compact JSON of [`Config::task`]), so that resuming it
+/// continues that run; the run state on success, else why it cannot be resumed.
+pub(crate) fn read_checkpoint(
+    ckpt_file: &Path,
+    target: Target,
+    preset: Preset,
+    ppo_config: &PpoConfig,
+    seed: u64,
+    task_json: &str,
+) -> Result<Checkpoint> {
+    let text = std::fs::read_to_string(ckpt_file)
+        .with_context(|| format!("cannot read checkpoint {}", ckpt_file.display()))?;
+    let c: CliCheckpoint = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a PPO checkpoint", ckpt_file.display()))?;
+    if c.target != target {
+        anyhow::bail!("the checkpoint is for target {}, not {target}", c.target);
+    }
+    if c.preset != preset || c.run.config != *ppo_config {
+        anyhow::bail!(
+            "the checkpoint was made with other PPO settings (--preset {})",
+            c.preset
+        );
+    }
+    if c.run.seed != seed {
+        anyhow::bail!("the checkpoint has seed {}, not {seed}", c.run.seed);
+    }
+    if c.task != task_json {
+        anyhow::bail!("the checkpoint was made with another simulator configuration (--config)");
+    }
+    Ok(c.run)
+}
+
 /// Runs `bedding train --algo ppo`.
 pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<ExitCode> {
     config.validate()?;
@@ -188,36 +221,16 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
     let task = config.task();
     let task_json = serde_json::to_string(&task)?;
     let mut run = if args.resume {
-        let text = std::fs::read_to_string(&ckpt_file)
-            .with_context(|| format!("--resume: cannot read checkpoint {}", ckpt_file.display()))?;
-        let c: CliCheckpoint = serde_json::from_str(&text).with_context(|| {
-            format!("--resume: {} is not a PPO checkpoint", ckpt_file.display())
-        })?;
-        if c.target != target {
-            anyhow::bail!(
-                "--resume: the checkpoint is for target {}, not {target}",
-                c.target
-            );
-        }
-        if c.preset != preset || c.run.config != ppo_config {
-            anyhow::bail!(
-                "--resume: the checkpoint was made with other PPO settings (--preset {})",
-                c.preset
-            );
-        }
-        if c.run.seed != config.seed {
-            anyhow::bail!(
-                "--resume: the checkpoint has seed {}, not {}",
-                c.run.seed,
-                config.seed
-            );
-        }
-        if c.task != task_json {
-            anyhow::bail!(
-                "--resume: the checkpoint was made with another simulator configuration (--config)"
-            );
-        }
-        Ppo::from_checkpoint(c.run).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt_file.display()))?
+        let c = read_checkpoint(
+            &ckpt_file,
+            target,
+            preset,
+            &ppo_config,
+            config.seed,
+            &task_json,
+        )
+        .map_err(|e| anyhow::anyhow!("--resume: {e:#}"))?;
+        Ppo::from_checkpoint(c).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt_file.display()))?
     } else {
         Ppo::new(ppo_config.clone(), config.seed)?
     };
