@@ -4,10 +4,9 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use human::Target;
-use policy::mlp::{InputNormalisation, Mlp};
-use policy::model::{DataProvenance, Model, ModelMetadata};
-use policy::supervised::TrainConfig;
-use rand::SeedableRng;
+use policy::model::Model;
+
+mod common;
 
 const OBS: &str = "0.08,0.25,3.09,-0.12,0.24,-2.99,0.28,-0.34,2.69,-0.3,-0.3,-2.7";
 
@@ -22,32 +21,7 @@ fn bedding(args: &[&str]) -> Output {
 fn model_file(name: &str) -> (PathBuf, Model) {
     let d = std::env::temp_dir().join(format!("bedding-act-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
-    let mlp = Mlp::glorot(
-        &mut rand_chacha::ChaCha8Rng::seed_from_u64(2),
-        InputNormalisation::None,
-    )
-    .unwrap();
-    let data = DataProvenance {
-        file_fnv1a: "0".repeat(16),
-        records: 2,
-        pairs_selected: 2,
-        pairs_train: 2,
-        pairs_holdout: 0,
-        poses_train: 2,
-        poses_holdout: 0,
-        collect_seed: 1,
-        collect_config_hash: "0".repeat(16),
-    };
-    let meta = ModelMetadata::new(
-        Target::LeftArm,
-        InputNormalisation::None,
-        TrainConfig::default(),
-        1,
-        data,
-        0.0,
-        None,
-    );
-    let model = Model::new(mlp, meta).unwrap();
+    let model = common::random_model(Target::LeftArm, 2);
     let path = d.join("m.safetensors");
     std::fs::write(&path, model.to_bytes().unwrap()).unwrap();
     (path, model)

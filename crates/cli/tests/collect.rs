@@ -7,14 +7,15 @@ use std::time::{Duration, Instant};
 
 use policy::data::{Header, RolloutRecord};
 
+mod common;
+use common::ok;
+
 const FAST: &str =
     "[physics]\nsubsteps = 3\n[grid]\nn_x = 20\nn_y = 27\n[collect]\nmax_rollouts_per_pose = 16\n";
 
 /// A fresh temporary directory holding the fast config.
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bedding-collect-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::fresh_dir("collect", name);
     std::fs::write(dir.join("fast.toml"), FAST).unwrap();
     dir
 }
@@ -30,15 +31,6 @@ fn command(dir: &Path, args: &[&str]) -> Command {
 
 fn bedding(dir: &Path, args: &[&str]) -> Output {
     command(dir, args).output().expect("the binary runs")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
 }
 
 /// Asserts a one-line error with exit code 2 containing `needle`.

@@ -4,10 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use human::Target;
-use policy::mlp::{InputNormalisation, Mlp};
-use policy::model::{DataProvenance, Model, ModelMetadata};
-use policy::supervised::TrainConfig;
-use rand::SeedableRng;
+
+mod common;
 
 fn bedding(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bedding"))
@@ -34,33 +32,8 @@ fn cheap_config(d: &Path) -> PathBuf {
 }
 
 fn model_file(d: &Path, target: Target) -> PathBuf {
-    let mlp = Mlp::glorot(
-        &mut rand_chacha::ChaCha8Rng::seed_from_u64(5),
-        InputNormalisation::None,
-    )
-    .unwrap();
-    let data = DataProvenance {
-        file_fnv1a: "0".repeat(16),
-        records: 2,
-        pairs_selected: 2,
-        pairs_train: 2,
-        pairs_holdout: 0,
-        poses_train: 2,
-        poses_holdout: 0,
-        collect_seed: 1,
-        collect_config_hash: "0".repeat(16),
-    };
-    let meta = ModelMetadata::new(
-        target,
-        InputNormalisation::None,
-        TrainConfig::default(),
-        1,
-        data,
-        0.0,
-        None,
-    );
     let path = d.join("m.safetensors");
-    std::fs::write(&path, Model::new(mlp, meta).unwrap().to_bytes().unwrap()).unwrap();
+    std::fs::write(&path, common::random_model(target, 5).to_bytes().unwrap()).unwrap();
     path
 }
 

@@ -18,11 +18,10 @@ use std::time::{Duration, Instant};
 use human::Target;
 use policy::collect::Limit;
 use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
-use policy::mlp::{InputNormalisation, Mlp};
-use policy::model::{DataProvenance, Model, ModelMetadata};
-use policy::supervised::TrainConfig;
 use rand::{RngExt, SeedableRng};
 use task::{Counts, Reward};
+
+mod common;
 
 /// A valid observation (metres and radians in the bed frame).
 const OBS: &str = "0.08,0.25,3.09,-0.12,0.24,-2.99,0.28,-0.34,2.69,-0.3,-0.3,-2.7";
@@ -125,32 +124,7 @@ fn data_text(header: &Header) -> String {
 
 /// The bytes of a valid model file with seeded weights, for target left-arm.
 fn model_bytes() -> Vec<u8> {
-    let mlp = Mlp::glorot(
-        &mut rand_chacha::ChaCha8Rng::seed_from_u64(2),
-        InputNormalisation::None,
-    )
-    .unwrap();
-    let data = DataProvenance {
-        file_fnv1a: "0".repeat(16),
-        records: 2,
-        pairs_selected: 2,
-        pairs_train: 2,
-        pairs_holdout: 0,
-        poses_train: 2,
-        poses_holdout: 0,
-        collect_seed: 1,
-        collect_config_hash: "0".repeat(16),
-    };
-    let meta = ModelMetadata::new(
-        Target::LeftArm,
-        InputNormalisation::None,
-        TrainConfig::default(),
-        1,
-        data,
-        0.0,
-        None,
-    );
-    Model::new(mlp, meta).unwrap().to_bytes().unwrap()
+    common::random_model(Target::LeftArm, 2).to_bytes().unwrap()
 }
 
 /// Splits a safetensors file into its JSON header and its data section.

@@ -5,7 +5,10 @@
 //! finished PPO checkpoints and reproduces the evaluation exactly; bad flags are one-line errors.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{ok, png_size};
 
 const FAST: &str =
     "[physics]\nsubsteps = 3\n[grid]\nn_x = 20\nn_y = 27\n[collect]\nmax_rollouts_per_pose = 16\n";
@@ -33,30 +36,13 @@ const ARGS: [&str; 17] = [
 ];
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bedding-reproduce-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::fresh_dir("reproduce", name);
     std::fs::write(dir.join("fast.toml"), FAST).unwrap();
     dir
 }
 
 fn bedding(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .current_dir(dir)
-        .arg("--config")
-        .arg("fast.toml")
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
+    common::bedding_with_config(dir, "fast.toml", args)
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -71,18 +57,6 @@ fn row<'a>(md: &'a str, start: &str) -> Vec<&'a str> {
         .find(|l| l.starts_with(start))
         .unwrap_or_else(|| panic!("no row {start:?}:\n{md}"));
     line.trim_matches('|').split(" | ").map(str::trim).collect()
-}
-
-fn png_size(path: &Path) -> (u32, u32) {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(
-        &bytes[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "{} is not a PNG",
-        path.display()
-    );
-    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
-    (be(16), be(20))
 }
 
 #[test]
