@@ -34,7 +34,7 @@ use serde_json::json;
 use task::{Action, Scene, SceneSpec, rollout};
 
 use super::collect::CollectArgs;
-use super::train::{TrainArgs, log_path};
+use super::train::{MlpFlags, TrainArgs, log_path};
 use super::train_ppo::{Algo, PresetArg, TrainCli, checkpoint_path, read_checkpoint};
 use crate::config::Config;
 use crate::plot::figures::{
@@ -587,13 +587,7 @@ fn run_ppo(
             data: None,
             out: Some(model_path.clone()),
             // The supervised flags are unused by PPO; their `bedding train` defaults.
-            epochs: 100,
-            batch_size: 8,
-            learning_rate: 1e-3,
-            min_reward: 90.0,
-            best_per_pose: false,
-            standardise: false,
-            holdout: 0.1,
+            mlp: MlpFlags::default(),
             target: Some(target.to_string()),
             rollouts,
             preset: match preset {
@@ -733,13 +727,11 @@ fn run_target(
     let train_defaults = TrainArgs {
         data: data.clone(),
         out: Some(dir.join("model.safetensors")),
-        epochs: budget.epochs,
-        batch_size: 8,
-        learning_rate: 1e-3,
-        min_reward: budget.min_reward,
-        best_per_pose: false,
-        standardise: false,
-        holdout: 0.1,
+        mlp: MlpFlags {
+            epochs: budget.epochs,
+            min_reward: budget.min_reward,
+            ..MlpFlags::default()
+        },
     };
     let collect = CollectStats {
         rollouts: records.len() as u64,
@@ -752,7 +744,7 @@ fn run_target(
         reward_threshold: threshold,
         pairs_above_filter: records
             .iter()
-            .filter(|r| r.reward.total > train_defaults.min_reward)
+            .filter(|r| r.reward.total > train_defaults.mlp.min_reward)
             .count() as u64,
     };
     let t_pictures = Instant::now();
@@ -777,11 +769,12 @@ fn run_target(
             trained = super::train::run(
                 config.clone(),
                 &TrainArgs {
-                    data: data.clone(),
-                    out: train_defaults.out.clone(),
-                    min_reward: FALLBACK_MIN_REWARD,
-                    best_per_pose: true,
-                    ..train_defaults
+                    mlp: MlpFlags {
+                        min_reward: FALLBACK_MIN_REWARD,
+                        best_per_pose: true,
+                        ..train_defaults.mlp.clone()
+                    },
+                    ..train_defaults.clone()
                 },
                 json_output,
             );

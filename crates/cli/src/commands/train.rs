@@ -14,37 +14,57 @@ use serde_json::json;
 
 use crate::config::Config;
 
-/// Flags of `bedding train`.
-#[derive(Debug, clap::Args)]
+/// The supervised learner's flags of `bedding train` (`--algo mlp`); [`Default`] gives the command's defaults,
+/// the paper's preset (DESIGN.md 7).
+#[derive(Clone, Debug, PartialEq, clap::Args)]
+pub struct MlpFlags {
+    /// Passes over the training pairs (mlp).
+    #[arg(long, default_value_t = 100)]
+    pub epochs: u32,
+    /// Pairs per Adam step (mlp).
+    #[arg(long, default_value_t = 8)]
+    pub batch_size: u32,
+    /// Adam learning rate (mlp).
+    #[arg(long, default_value_t = 1e-3)]
+    pub learning_rate: f64,
+    /// Keep rollouts whose reward is strictly above this (mlp; the paper: 90).
+    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
+    pub min_reward: f32,
+    /// Keep only the best action of each pose (mlp).
+    #[arg(long)]
+    pub best_per_pose: bool,
+    /// Standardise the inputs with the training mean and standard deviation, stored in the model (mlp).
+    #[arg(long)]
+    pub standardise: bool,
+    /// Fraction of the poses held out for validation, in [0, 1) (mlp).
+    #[arg(long, default_value_t = 0.1)]
+    pub holdout: f64,
+}
+
+impl Default for MlpFlags {
+    fn default() -> Self {
+        MlpFlags {
+            epochs: 100,
+            batch_size: 8,
+            learning_rate: 1e-3,
+            min_reward: 90.0,
+            best_per_pose: false,
+            standardise: false,
+            holdout: 0.1,
+        }
+    }
+}
+
+/// What `bedding train --algo mlp` trains from and writes.
+#[derive(Clone, Debug)]
 pub struct TrainArgs {
     /// The collection file (JSON Lines written by `bedding collect` or `bedding merge`).
-    #[arg(long, value_name = "FILE")]
     pub data: PathBuf,
     /// Where to write the model (default: the data file with extension .safetensors). The log goes beside it
     /// with extension .train.csv.
-    #[arg(long, value_name = "MODEL")]
     pub out: Option<PathBuf>,
-    /// Passes over the training pairs.
-    #[arg(long, default_value_t = 100)]
-    pub epochs: u32,
-    /// Pairs per Adam step.
-    #[arg(long, default_value_t = 8)]
-    pub batch_size: u32,
-    /// Adam learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    pub learning_rate: f64,
-    /// Keep rollouts whose reward is strictly above this (the paper: 90).
-    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
-    pub min_reward: f32,
-    /// Keep only the best action of each pose.
-    #[arg(long)]
-    pub best_per_pose: bool,
-    /// Standardise the inputs with the training mean and standard deviation (stored in the model).
-    #[arg(long)]
-    pub standardise: bool,
-    /// Fraction of the poses held out for validation, in [0, 1).
-    #[arg(long, default_value_t = 0.1)]
-    pub holdout: f64,
+    /// The learner's settings.
+    pub mlp: MlpFlags,
 }
 
 /// The log CSV path beside a model: `model.safetensors` → `model.train.csv`.
@@ -54,14 +74,15 @@ pub fn log_path(model: &Path) -> PathBuf {
 
 /// Runs `bedding train`.
 pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCode> {
+    let m = &args.mlp;
     let train_config = TrainConfig {
-        epochs: args.epochs,
-        batch_size: args.batch_size,
-        learning_rate: args.learning_rate,
-        min_reward: args.min_reward,
-        best_per_pose: args.best_per_pose,
-        standardise: args.standardise,
-        holdout_fraction: args.holdout,
+        epochs: m.epochs,
+        batch_size: m.batch_size,
+        learning_rate: m.learning_rate,
+        min_reward: m.min_reward,
+        best_per_pose: m.best_per_pose,
+        standardise: m.standardise,
+        holdout_fraction: m.holdout,
         ..TrainConfig::default()
     };
     train_config
@@ -187,4 +208,21 @@ fn flag_names(message: &str) -> String {
         .replace("batch_size", "--batch-size")
         .replace("learning_rate", "--learning-rate")
         .replace("epochs", "--epochs")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::MlpFlags;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        mlp: MlpFlags,
+    }
+
+    #[test]
+    fn mlp_flag_defaults_are_the_command_line_defaults() {
+        assert_eq!(Flags::parse_from(["bedding"]).mlp, MlpFlags::default());
+    }
 }

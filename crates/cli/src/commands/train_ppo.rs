@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use task::SceneSpec;
 
-use super::train::TrainArgs;
+use super::train::{MlpFlags, TrainArgs};
 use crate::config::Config;
 
 /// The learner of `bedding train`.
@@ -61,27 +61,9 @@ pub struct TrainCli {
     /// ppo-TARGET.safetensors). The log goes beside it with extension .train.csv, PPO checkpoints with .ckpt.json.
     #[arg(long, value_name = "MODEL")]
     pub out: Option<PathBuf>,
-    /// Passes over the training pairs (mlp).
-    #[arg(long, default_value_t = 100)]
-    pub epochs: u32,
-    /// Pairs per Adam step (mlp).
-    #[arg(long, default_value_t = 8)]
-    pub batch_size: u32,
-    /// Adam learning rate (mlp).
-    #[arg(long, default_value_t = 1e-3)]
-    pub learning_rate: f64,
-    /// Keep rollouts whose reward is strictly above this (mlp; the paper: 90).
-    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
-    pub min_reward: f32,
-    /// Keep only the best action of each pose (mlp).
-    #[arg(long)]
-    pub best_per_pose: bool,
-    /// Standardise the inputs with the training mean and standard deviation (mlp).
-    #[arg(long)]
-    pub standardise: bool,
-    /// Fraction of the poses held out for validation, in [0, 1) (mlp).
-    #[arg(long, default_value_t = 0.1)]
-    pub holdout: f64,
+    /// The supervised learner's flags.
+    #[command(flatten)]
+    pub mlp: MlpFlags,
     /// Target body part (ppo; default: the config's).
     #[arg(long)]
     pub target: Option<String>,
@@ -115,13 +97,7 @@ pub fn dispatch(config: Config, args: &TrainCli, json_output: bool) -> Result<Ex
             let mlp = TrainArgs {
                 data,
                 out: args.out.clone(),
-                epochs: args.epochs,
-                batch_size: args.batch_size,
-                learning_rate: args.learning_rate,
-                min_reward: args.min_reward,
-                best_per_pose: args.best_per_pose,
-                standardise: args.standardise,
-                holdout: args.holdout,
+                mlp: args.mlp.clone(),
             };
             super::train::run(config, &mlp, json_output)
         }
