@@ -1,8 +1,9 @@
-//! Cross-crate integration tests: drop coverage, penetration, convergence with substeps, determinism.
+//! Cross-crate integration tests: the solid bed, drop coverage, penetration, convergence with substeps, determinism.
 
 #![forbid(unsafe_code)]
 
 mod integration {
+    mod bed;
     mod convergence;
     mod determinism;
     mod drop;

@@ -2,7 +2,9 @@
 //!
 //! Frame (DESIGN.md section 2): z up, floor at z = 0, bed centre at x = 0, y = 0, long axis y, head toward -y.
 //! The mattress of the reference's `hospital_bed.urdf` spans x in [-0.44, 0.44], y in [-1.05, 1.05] and z in
-//! [0.43, 0.58] (reference.md section 1.2). The frame's head and foot boards are not modelled (see ARCHITECTURE.md).
+//! [0.43, 0.58] (reference.md section 1.2). Under the mattress the reference's bed frame fills the space down to the
+//! floor (its parts lie below z = 0.5, reference.md 1.2), so the blanket collides with one solid box from the floor
+//! to the mattress top ([`Bed::collider`]). The frame's head and foot boards are not modelled (see ARCHITECTURE.md).
 
 use cloth::{BoxCollider, Vec3};
 use serde::{Deserialize, Serialize};
@@ -55,7 +57,18 @@ impl Bed {
         Ok(())
     }
 
-    /// The mattress as an axis-aligned box collider.
+    /// The bed's collision box: the mattress and the frame below it down to the floor, as one solid axis-aligned
+    /// box. With the mattress alone (a 15 cm slab over empty space) a flap hanging below its bottom can be pulled
+    /// up under it, enter through the bottom face and be pushed out through the top in one substep (a 16 cm jump,
+    /// 65 m/s at 4 substeps): 6 % of the varied-blanket evaluation rollouts of one policy diverged that way.
+    pub fn collider(&self) -> BoxCollider {
+        BoxCollider {
+            min: Vec3::new(-self.half_width_m, -self.half_length_m, self.floor_z_m()),
+            max: Vec3::new(self.half_width_m, self.half_length_m, self.top_z_m),
+        }
+    }
+
+    /// The mattress alone (for pictures): top at `top_z_m`, `thickness_m` thick.
     pub fn mattress(&self) -> BoxCollider {
         BoxCollider {
             min: Vec3::new(

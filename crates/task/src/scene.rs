@@ -185,7 +185,7 @@ impl Scene {
         let capsules = body.capsules().iter().map(|(_, c)| *c).collect();
         let world = CollisionWorld::new(
             capsules,
-            vec![config.bed.mattress()],
+            vec![config.bed.collider()],
             Some(config.bed.floor_z_m()),
         );
         let mut cloth = ClothState::placed(

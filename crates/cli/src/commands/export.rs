@@ -120,7 +120,8 @@ fn capsule_mesh(c: &Capsule, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<[u32;
 /// The `scene.json` document of `scene` (built from the nominal pose), with `flat` the pre-drop blanket.
 pub fn scene_json(scene: &Scene, flat: &ClothState) -> Value {
     let cfg = &scene.config;
-    let mattress = cfg.bed.mattress();
+    // The bed's collision box (mattress and frame down to the floor), what the blanket collides with.
+    let mattress = cfg.bed.collider();
     let capsules: Vec<Value> = scene
         .body
         .capsules()
