@@ -757,9 +757,10 @@ fn every_bad_input_is_one_line_exit_2_and_leaves_no_file_and_the_table_is_curren
 
 // ---------------------------------------------------------------- divergence
 
-/// A gripper step of 30 cm per 10 ms control step drags the grasped vertices at 30 m/s, faster than the
-/// solver's speed limit lets the blanket follow: the rollout diverges during the move, after a stable drop.
-const DIVERGING: &str = "[physics]\nsubsteps = 3\n[grid]\nn_x = 20\nn_y = 27\n[collect]\nmax_rollouts_per_pose = 16\n[rollout]\nstep_length_m = 0.3\n";
+/// A gripper step of 60 cm per 10 ms control step moves the grasped vertices at 60 m/s, above the solver's
+/// 50 m/s speed limit (`cloth.max_speed_m_s`): the rollout diverges at its first lift step, after a stable drop.
+/// (30 cm steps used to diverge too, but only because the dragged flap was pulled through the old mattress slab.)
+const DIVERGING: &str = "[physics]\nsubsteps = 3\n[grid]\nn_x = 20\nn_y = 27\n[collect]\nmax_rollouts_per_pose = 16\n[rollout]\nstep_length_m = 0.6\n";
 
 fn json_of(out: &Output) -> serde_json::Value {
     assert!(
@@ -794,7 +795,7 @@ fn an_unstable_configuration_is_reported_as_diverged_with_its_step_and_a_finite_
     let total = v["reward"]["total"].as_f64().expect("a numeric reward");
     assert!(total.is_finite() && total < 0.0, "reward {total}");
 
-    // collect records the diverged rollouts and finishes the plan.
+    // collect records the diverged rollouts and finishes the plan (both poses).
     let out = bedding(
         &dir,
         &args(&[
@@ -812,7 +813,12 @@ fn an_unstable_configuration_is_reported_as_diverged_with_its_step_and_a_finite_
         .skip(1)
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(records.len(), 32, "2 poses x 16 rollouts");
+    // Every rollout diverges with nearly the same worst reward, so CMA-ES may stop a pose on flat fitness
+    // after its first generation: whole generations of 8 for both poses, at most 16 rollouts each.
+    for pose in 0..2 {
+        let n = records.iter().filter(|r| r.pose == pose).count();
+        assert!(n > 0 && n % 8 == 0 && n <= 16, "pose {pose}: {n} rollouts");
+    }
     let diverged: Vec<_> = records.iter().filter(|r| r.outcome == "diverged").collect();
     assert!(!diverged.is_empty(), "some rollouts diverge");
     assert!(
