@@ -1,21 +1,14 @@
 //! `bedding act`: metres in the bed frame for a valid observation, one-line exit-2 errors for bad ones.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 use human::Target;
 use policy::model::Model;
 
 mod common;
+use common::bedding;
 
 const OBS: &str = "0.08,0.25,3.09,-0.12,0.24,-2.99,0.28,-0.34,2.69,-0.3,-0.3,-2.7";
-
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 /// A model file with seeded random weights, for target left-arm.
 fn model_file(name: &str) -> (PathBuf, Model) {

@@ -1,14 +1,8 @@
 //! `bedding bench --quick --json` and `bedding export`: the documented fields exist and are sane (no timing
 //! assertions: this machine is shared).
 
-use std::process::{Command, Output};
-
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::bedding;
 
 fn positive(v: &serde_json::Value, what: &str) -> f64 {
     let x = v

@@ -1,13 +1,9 @@
 //! The `bedding` binary end to end: output shape, pictures, and one-line errors with exit code 2.
 
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::bedding;
 
 fn stderr_of(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()

@@ -1,18 +1,11 @@
 //! `bedding eval`: same seed, same table (for a model, the random floor and the oracle); refused models.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use human::Target;
 
 mod common;
-
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::bedding;
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("bedding-eval-{name}-{}", std::process::id()));

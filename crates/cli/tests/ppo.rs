@@ -2,14 +2,10 @@
 //! bit-identically; `bedding eval` and `bedding act` run the PPO model (mean and `--sample`).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::bedding;
 
 fn ok(args: &[&str]) -> serde_json::Value {
     let out = bedding(args);

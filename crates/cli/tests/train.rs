@@ -2,18 +2,14 @@
 //! counts, and clear errors for unusable data.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use policy::collect::Limit;
 use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use task::{Counts, Reward};
 
-fn bedding(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bedding"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::bedding;
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("bedding-train-{name}-{}", std::process::id()));

@@ -19,6 +19,14 @@ pub fn fresh_dir(suite: &str, name: &str) -> PathBuf {
     dir
 }
 
+/// Runs the binary with `args` in the current directory.
+pub fn bedding(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
 /// Runs the binary in `dir` with `--config <config>` before `args`.
 pub fn bedding_with_config(dir: &Path, config: &str, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bedding"))
