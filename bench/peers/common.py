@@ -103,3 +103,28 @@ class PhaseClock:
         self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
         self.wall[name] = self.wall.get(name, 0.0) + time.perf_counter() - w0
         return out
+
+
+def rollout_result(action, anchors, nearest_m, steps, clock, covered_initial, covered_final, counts_, final, **extra):
+    """The per-action record every harness returns (the fields `compare` reads): the action, the grasp, the phase
+    step counts, CPU and wall seconds per phase of `clock` (a PhaseClock), the scene and rollout CPU totals, the
+    covered counts, the scored counts and whether the final vertices are finite; `extra` adds engine fields."""
+    rollout_cpu = sum(clock.cpu[k] for k in ("grasp", "lift", "move", "hold", "settle")) + clock.cpu["score"]
+    record = {
+        "action": action["unit"],
+        "anchors": anchors,
+        "nearest_vertex_m": nearest_m,
+        "steps": steps,
+        "cpu_s": clock.cpu,
+        "wall_s": clock.wall,
+        "rollout_cpu_s": rollout_cpu,
+        "scene_cpu_s": clock.cpu["build"] + clock.cpu["drop"],
+    }
+    record.update(extra)
+    record.update({
+        "covered_after_drop": int(covered_initial.sum()),
+        "covered_final": int(covered_final.sum()),
+        "counts": counts_,
+        "finite": bool(np.isfinite(final).all()),
+    })
+    return record

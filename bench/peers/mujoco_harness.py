@@ -289,22 +289,9 @@ def run_action(scene, world, scene_clock, drop_steps, state, action):
     steps["settle"] = settle_steps
     covered1 = clock.run("score", lambda: common.covered(points, final, radius))
     c = common.counts(classes, covered0, covered1, scene["config"]["reward"]["prune"])
-    rollout_cpu = sum(clock.cpu[k] for k in ("grasp", "lift", "move", "hold", "settle")) + clock.cpu["score"]
-    return {
-        "action": action["unit"],
-        "anchors": anchors,
-        "nearest_vertex_m": nearest,
-        "steps": steps,
-        "cpu_s": clock.cpu,
-        "wall_s": clock.wall,
-        "rollout_cpu_s": rollout_cpu,
-        "scene_cpu_s": clock.cpu["build"] + clock.cpu["drop"],
-        "drop_steps": drop_steps,
-        "covered_after_drop": int(covered0.sum()),
-        "covered_final": int(covered1.sum()),
-        "counts": c,
-        "finite": bool(np.isfinite(final).all()),
-    }
+    return common.rollout_result(
+        action, anchors, nearest, steps, clock, covered0, covered1, c, final, drop_steps=drop_steps
+    )
 
 
 def main():

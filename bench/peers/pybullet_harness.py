@@ -144,21 +144,7 @@ def run_action(scene, scene_dir, action, drop_steps):
     covered1 = clock.run("score", lambda: common.covered(points, final, radius))
     c = common.counts(classes, covered0, covered1, scene["config"]["reward"]["prune"])
     p.disconnect(client)
-    rollout_cpu = sum(clock.cpu[k] for k in ("grasp", "lift", "move", "hold", "settle")) + clock.cpu["score"]
-    return {
-        "action": action["unit"],
-        "anchors": anchors,
-        "nearest_vertex_m": nearest,
-        "steps": steps,
-        "cpu_s": clock.cpu,
-        "wall_s": clock.wall,
-        "rollout_cpu_s": rollout_cpu,
-        "scene_cpu_s": clock.cpu["build"] + clock.cpu["drop"],
-        "covered_after_drop": int(covered0.sum()),
-        "covered_final": int(covered1.sum()),
-        "counts": c,
-        "finite": bool(np.isfinite(final).all()),
-    }
+    return common.rollout_result(action, anchors, nearest, steps, clock, covered0, covered1, c, final)
 
 
 def main():
