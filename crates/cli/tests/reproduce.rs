@@ -2,7 +2,8 @@
 //! paper's columns (supervised and PPO), the bounds, the budget, the wall times and the exact command; the PPO
 //! models of both presets equal what `bedding train --algo ppo` writes and are evaluated on the supervised
 //! model's poses; the rollout picture and the plots as valid PNGs; a rerun resumes the collection, reuses the
-//! finished PPO checkpoints and reproduces the evaluation exactly; bad flags are one-line errors.
+//! finished PPO checkpoints and the evaluation reports of unchanged inputs, and a recomputed report comes out the
+//! same; bad flags are one-line errors.
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -220,7 +221,14 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         serde_json::from_slice(&std::fs::read(t.join("eval-original.json")).unwrap()).unwrap();
     let model_before = std::fs::read(t.join("model.safetensors")).unwrap();
     let ppo_before = std::fs::read(t.join("ppo-tuned.safetensors")).unwrap();
-    let ppo_eval_before = json(&t.join("eval-ppo-tuned-original.json"));
+    let ppo_eval_before = std::fs::read(t.join("eval-ppo-tuned-original.json")).unwrap();
+    let random_before = json(&t.join("eval-random.json"));
+    // Reports with the same inputs are reused; a missing one and one whose fingerprint does not match are
+    // computed again (and must come out the same).
+    std::fs::remove_file(t.join("eval-original.json")).unwrap();
+    let mut stale = random_before.clone();
+    stale["inputs_fnv1a"] = serde_json::json!("0000000000000000");
+    std::fs::write(t.join("eval-random.json"), stale.to_string()).unwrap();
     let rerun = bedding(&dir, &ARGS);
     ok(&rerun);
     let stderr = String::from_utf8_lossy(&rerun.stderr);
@@ -229,13 +237,27 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         2,
         "{stderr}"
     );
+    // 11 reports: the model's 3, each preset's 3, random, oracle; all but the two above are reused.
+    assert_eq!(
+        stderr
+            .matches("(same inputs as the report on disk, reused)")
+            .count(),
+        9,
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(t.join("eval-ppo-tuned-original.json")).unwrap(),
+        ppo_eval_before
+    );
+    let random_after = json(&t.join("eval-random.json"));
+    assert_eq!(random_after["inputs_fnv1a"], random_before["inputs_fnv1a"]);
+    assert_eq!(
+        random_after["episode_results"],
+        random_before["episode_results"]
+    );
     assert_eq!(
         std::fs::read(t.join("ppo-tuned.safetensors")).unwrap(),
         ppo_before
-    );
-    assert_eq!(
-        json(&t.join("eval-ppo-tuned-original.json"))["episode_results"],
-        ppo_eval_before["episode_results"]
     );
     assert_eq!(
         json(&out.join("results.json"))["targets"][0]["ppo"][1]["resumed_iterations"],

@@ -37,6 +37,7 @@ fn main() {
     }
     let rollout_ms = t.elapsed().as_secs_f64() * 1e3 / reps.max(1) as f64;
     println!(
-        "scene {scene_ms:.1} ms, rollout {rollout_ms:.1} ms (mean of {reps}), covered {covered}"
+        "scene {scene_ms:.1} ms ({} drop control steps), rollout {rollout_ms:.1} ms (mean of {reps}), covered {covered}",
+        scene.drop_steps
     );
 }

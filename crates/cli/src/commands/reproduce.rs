@@ -8,7 +8,7 @@
 //! [`super::collect::run`], [`super::train::run`] and [`super::train_ppo::run`] (so their files equal what
 //! `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and an interrupted collection or PPO
 //! run resumes from its file or checkpoint when the same command is re-run; a finished PPO checkpoint of the same
-//! budget is reused), evaluation calls [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
+//! budget is reused, and so is an evaluation report whose inputs are unchanged), evaluation calls [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
 //! would print (PPO with its deterministic mean action). The policies and the random and oracle bounds use the
 //! same seeded evaluation poses, so they are paired; the oracle (CMA-ES per pose, up to its rollout budget per
 //! episode) is costly and has its own episode count.
@@ -448,18 +448,65 @@ pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u6
     c
 }
 
-/// Writes the report `bedding eval --json` prints for `report`.
+/// Writes the report `bedding eval --json` prints for `report`, plus `inputs_fnv1a`, the fingerprint of what
+/// produced it (see [`eval_inputs_fnv1a`]).
 fn write_eval_json(
     path: &Path,
     report: &EvalReport,
     model: Option<&Path>,
     seconds: f64,
+    inputs_fnv1a: &str,
 ) -> Result<()> {
     let mut v = serde_json::to_value(&report.summary)?;
     v["model"] = json!(model.map(|p| p.display().to_string()));
     v["episode_results"] = serde_json::to_value(&report.episodes)?;
     v["timing"] = json!({ "seconds": seconds });
+    v["inputs_fnv1a"] = json!(inputs_fnv1a);
     crate::io::write_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())
+}
+
+/// Fingerprint of everything an evaluation's result depends on: the bedding version, the task configuration, the
+/// target, the seed, the evaluation settings, the policy kind and its parameters (the model file's bytes, or the
+/// oracle's CMA-ES budget).
+fn eval_inputs_fnv1a(
+    config: &Config,
+    target: Target,
+    policy: &EvalPolicy<'_>,
+    eval: &EvalConfig,
+    model_path: Option<&Path>,
+) -> Result<String> {
+    let model_fnv1a = match model_path {
+        Some(p) => Some(fnv1a_hex(
+            &std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
+        )),
+        None => None,
+    };
+    let oracle = match policy {
+        EvalPolicy::Oracle(c) => Some(serde_json::to_value(c)?),
+        _ => None,
+    };
+    let inputs = json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "task": config.task(),
+        "target": target,
+        "seed": config.seed,
+        "eval": eval,
+        "policy": policy.name(),
+        "model_fnv1a": model_fnv1a,
+        "oracle": oracle,
+    });
+    Ok(fnv1a_hex(serde_json::to_string(&inputs)?.as_bytes()))
+}
+
+/// The report in `path` if it was written by [`write_eval_json`] for the same `inputs_fnv1a`.
+fn reusable_eval(path: &Path, inputs_fnv1a: &str) -> Option<EvalReport> {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()?;
+    if v.get("inputs_fnv1a")?.as_str()? != inputs_fnv1a {
+        return None;
+    }
+    let episodes = serde_json::from_value(v.get("episode_results")?.clone()).ok()?;
+    let summary = serde_json::from_value(v).ok()?;
+    Some(EvalReport { summary, episodes })
 }
 
 fn write_figure(path: &Path, figure: &Figure) -> Result<()> {
@@ -467,7 +514,9 @@ fn write_figure(path: &Path, figure: &Figure) -> Result<()> {
     crate::io::write_atomic(path, &png)
 }
 
-/// One evaluation, timed, written as `eval-<name>.json` with its histogram plot `eval-<name>.png`.
+/// One evaluation, timed, written as `eval-<name>.json` with its histogram plot `eval-<name>.png`. A report
+/// already in `eval-<name>.json` with the same inputs (an earlier run of the same command) is reused; its time
+/// then counts as 0, like a resumed collection.
 fn run_eval(
     config: &Config,
     target: Target,
@@ -477,22 +526,31 @@ fn run_eval(
     name: &str,
     model_path: Option<&Path>,
 ) -> Result<(EvalReport, f64)> {
+    let path = dir.join(format!("eval-{name}.json"));
+    let inputs = eval_inputs_fnv1a(config, target, &policy, &eval, model_path)?;
+    let reused = reusable_eval(&path, &inputs);
     eprintln!(
-        "  eval {} ({}, {} episodes)",
+        "  eval {} ({}, {} episodes){}",
         policy.name(),
         name,
-        eval.episodes
+        eval.episodes,
+        if reused.is_some() {
+            " (same inputs as the report on disk, reused)"
+        } else {
+            ""
+        }
     );
-    let t0 = Instant::now();
-    let report = evaluate(&config.task(), target, policy, &eval, config.seed, &|_| {})
-        .with_context(|| format!("{target}: eval {name}"))?;
-    let seconds = t0.elapsed().as_secs_f64();
-    write_eval_json(
-        &dir.join(format!("eval-{name}.json")),
-        &report,
-        model_path,
-        seconds,
-    )?;
+    let (report, seconds) = match reused {
+        Some(report) => (report, 0.0),
+        None => {
+            let t0 = Instant::now();
+            let report = evaluate(&config.task(), target, policy, &eval, config.seed, &|_| {})
+                .with_context(|| format!("{target}: eval {name}"))?;
+            let seconds = t0.elapsed().as_secs_f64();
+            write_eval_json(&path, &report, model_path, seconds, &inputs)?;
+            (report, seconds)
+        }
+    };
     write_figure(
         &dir.join(format!("eval-{name}.png")),
         &eval_figure_of(
@@ -1405,7 +1463,7 @@ pub fn results_markdown(
     let _ = writeln!(
         md,
         "\nWhole run: {total_s:.0} s ({:.1} min) on {} threads. A resumed collection or PPO checkpoint counts only the \
-         part simulated in this run.\n",
+         part simulated in this run, a reused evaluation report (same inputs) 0.\n",
         total_s / 60.0,
         rayon::current_num_threads()
     );
