@@ -1,4 +1,5 @@
-//! Cross-crate integration tests: the solid bed, drop coverage, penetration, convergence with substeps, determinism.
+//! Cross-crate integration tests: the solid bed, drop coverage, penetration, the release, convergence with substeps,
+//! determinism.
 
 #![forbid(unsafe_code)]
 
@@ -8,4 +9,5 @@ mod integration {
     mod determinism;
     mod drop;
     mod penetration;
+    mod release;
 }

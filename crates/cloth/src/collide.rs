@@ -296,6 +296,21 @@ impl CollisionWorld {
         depth
     }
 
+    /// `p` moved out of every static collider to `margin` m outside its surface, without friction: for a vertex
+    /// that something other than the solver left inside a collider (a gripper letting go of a vertex it carried
+    /// through the body). Up to four sweeps over the colliders, since leaving one may enter another.
+    pub fn pushed_out(&self, p: Vec3, margin: f32) -> Vec3 {
+        let mut q = p;
+        for _ in 0..4 {
+            // x_prev = q: a vertex already inside leaves a box through its nearest face.
+            let x_prev = q;
+            if self.resolve_static(&mut q, x_prev, margin, 0.0) == 0 {
+                break;
+            }
+        }
+        q
+    }
+
     /// Projects one free vertex `p` out of every static collider (boxes, planes, candidate capsules, in that order)
     /// with friction against `x_prev`. Returns the number of contacts.
     #[inline]

@@ -3,6 +3,7 @@
 
 use glam::Vec3;
 
+use crate::collide::CollisionWorld;
 use crate::state::ClothState;
 
 /// A kinematic sphere; `attached` vertices follow it rigidly at `offsets` (vertex - centre at grasp time) and have
@@ -55,6 +56,32 @@ impl Gripper {
         self.offsets.clear();
     }
 
+    /// Lets go of every vertex like [`Gripper::release`], first moving each held vertex that lies inside a static
+    /// collider of `world` out to `margin_m` from its surface, at rest; returns how many were moved.
+    ///
+    /// Held vertices are kinematic and do not collide while attached, so a vertex grasped far below the gripper (on
+    /// a fold) can be carried through the body. Left there, the first substep after the release would push it out
+    /// through up to its full depth in one substep: 13 cm in 2.5 ms, above the solver's divergence limit
+    /// (docs/PHYSICS.md). A release that leaves no held vertex inside a collider changes nothing.
+    pub fn release_clear_of(
+        &mut self,
+        state: &mut ClothState,
+        world: &CollisionWorld,
+        margin_m: f32,
+    ) -> usize {
+        let mut moved = 0;
+        for &v in &self.attached {
+            let i = v as usize;
+            if world.penetration_depth_m(state.positions[i]) > 0.0 {
+                state.positions[i] = world.pushed_out(state.positions[i], margin_m);
+                state.velocities[i] = Vec3::ZERO;
+                moved += 1;
+            }
+        }
+        self.release();
+        moved
+    }
+
     /// The `k` vertices of `state` nearest to `point` in x-y (ties broken by the lower index, so the choice is
     /// deterministic), in order of increasing distance (physics.md 3.5: the reference grasps the 4 nearest).
     pub fn nearest_vertices_xy(state: &ClothState, point: Vec3, k: usize) -> Vec<u32> {
@@ -90,6 +117,57 @@ mod tests {
         g.release();
         assert!(g.attached.is_empty() && g.offsets.is_empty());
         assert_eq!(g.radius_m, 0.025);
+    }
+
+    #[test]
+    fn release_moves_held_vertices_out_of_the_body_at_rest_and_leaves_the_others() {
+        use crate::collide::BoxCollider;
+        use parry3d::shape::Capsule;
+        // A torso-like capsule lying along y on a mattress box whose top is z = 0.
+        let radius = 0.15;
+        let world = CollisionWorld::new(
+            vec![Capsule::new(
+                Vec3::new(0.0, -0.3, 0.15),
+                Vec3::new(0.0, 0.3, 0.15),
+                radius,
+            )],
+            vec![BoxCollider {
+                min: Vec3::new(-0.5, -1.0, -0.6),
+                max: Vec3::new(0.5, 1.0, 0.0),
+            }],
+            None,
+        );
+        let mesh = ClothMesh::grid(&GridSpec::default(), &ClothParams::default()).unwrap();
+        let mut state = ClothState::placed(&mesh, Vec3::new(0.0, 0.0, 1.0), 0.0);
+        let margin = 0.005;
+        // Vertex 0: 13 cm deep in the capsule (above its axis); vertex 1: inside the mattress, 2 cm below its top;
+        // vertex 2: in the air. All held, all moving with the gripper at 0.3 m/s.
+        state.positions[0] = Vec3::new(0.02, 0.1, 0.15 + 0.02);
+        state.positions[1] = Vec3::new(0.4, 0.8, -0.02);
+        state.positions[2] = Vec3::new(0.0, 0.0, 0.8);
+        for v in &mut state.velocities[..3] {
+            *v = Vec3::new(0.3, 0.0, 0.0);
+        }
+        let mut g = Gripper::new(Vec3::new(0.0, 0.0, 0.9), 0.025);
+        g.attach(&state, &[0, 1, 2]);
+        let moved = g.release_clear_of(&mut state, &world, margin);
+        assert_eq!(moved, 2);
+        assert!(g.attached.is_empty() && g.offsets.is_empty());
+        // Out along the radial direction, to the margin shell, at rest.
+        let axis_point = Vec3::new(0.0, 0.1, 0.15);
+        let d = state.positions[0] - axis_point;
+        assert!((d.length() - (radius + margin)).abs() < 1e-5, "{d}");
+        assert!(d.normalize().dot(Vec3::new(0.02, 0.0, 0.02).normalize()) > 0.9999);
+        assert_eq!(state.velocities[0], Vec3::ZERO);
+        // Out through the mattress's nearest face (its top), at rest.
+        assert!((state.positions[1] - Vec3::new(0.4, 0.8, margin)).length() < 1e-6);
+        assert_eq!(state.velocities[1], Vec3::ZERO);
+        // Untouched.
+        assert_eq!(state.positions[2], Vec3::new(0.0, 0.0, 0.8));
+        assert_eq!(state.velocities[2], Vec3::new(0.3, 0.0, 0.0));
+        for i in 0..3 {
+            assert_eq!(world.penetration_depth_m(state.positions[i]), 0.0);
+        }
     }
 
     #[test]

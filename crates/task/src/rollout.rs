@@ -7,7 +7,8 @@
 //! 4. lift: while z <= mattress top + 0.40 m, raise by 5 mm and step once (10 ms);
 //! 5. move: n = max over x, y of |floor(d_i / 5 mm)| steps (Python floor division), each moving d / n, where
 //!    d = r - (x-y of the grasped vertex);
-//! 6. hold 20 steps; release (the gripper sphere stops colliding); settle 50 steps;
+//! 6. hold 20 steps; release (the gripper sphere stops colliding; a held vertex left inside a static collider is set
+//!    on its surface at rest); settle 50 steps;
 //! 7. score the final blanket (coverage, reward with the scene's pruning, metrics).
 //!
 //! A diverged simulation (non-finite or exploding velocities) is an [`Outcome`], not an error: the rollout stops
@@ -267,7 +268,9 @@ pub fn rollout_observed(
                 break 'schedule;
             }
         }
-        gripper.release();
+        // Held vertices do not collide; any the carry left inside the body or the mattress are set on its surface
+        // (at rest) rather than shot out by the first substep (docs/PHYSICS.md, "Release").
+        gripper.release_clear_of(&mut cloth, &scene.world, cfg.cloth.collision_margin_m);
         for _ in 0..rc.settle_steps {
             steps.settle += 1;
             if !advance(Phase::Settle, None, &mut cloth, &mut gripper, &mut outcome) {
