@@ -66,11 +66,18 @@ fn main() {
         "grasp {:?} nearest vertex {:.4} m, anchors {:?}, steps {:?}, outcome {:?}",
         r.grasp_m, r.nearest_vertex_m, r.anchors, r.steps, r.outcome
     );
-    let first = scene.cloth.positions[r.anchors[0] as usize];
     println!(
-        "grasped vertex at the start: {first:?}, mattress top {:.3} m",
+        "mattress top {:.3} m; grasped vertices at the start:",
         config.bed.top_z_m
     );
+    let first = scene.cloth.positions[r.anchors[0] as usize];
+    for &a in &r.anchors {
+        let p = scene.cloth.positions[a as usize];
+        println!(
+            "  vertex {a}: {p:.3}, offset from the gripper {:.3}",
+            p - first
+        );
+    }
     for &(phase, step, centre, fastest, speed, at, (deep_i, depth)) in
         views.iter().rev().take(8).rev()
     {
