@@ -8,7 +8,8 @@
 //! [`super::collect::run`], [`super::train::run`] and [`super::train_ppo::run`] (so their files equal what
 //! `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and an interrupted collection or PPO
 //! run resumes from its file or checkpoint when the same command is re-run; a finished PPO checkpoint of the same
-//! budget is reused, and so is an evaluation report whose inputs are unchanged), evaluation calls [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
+//! budget is reused, and so is an evaluation report whose inputs are unchanged), evaluation calls
+//! [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
 //! would print (PPO with its deterministic mean action). The policies and the random and oracle bounds use the
 //! same seeded evaluation poses, so they are paired; the oracle (CMA-ES per pose, up to its rollout budget per
 //! episode) is costly and has its own episode count.
