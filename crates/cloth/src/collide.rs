@@ -55,8 +55,15 @@ impl Plane {
     }
 }
 
-/// Side of the broad-phase grid cells over the capsules, in m (physics.md 3.4: 10 cm).
-pub const BROAD_PHASE_CELL_M: f32 = 0.1;
+/// Side of the broad-phase grid cells over the capsules, in m. physics.md 3.4 proposed 10 cm; 2 cm cells (smaller
+/// than the blanket's 3.2 cm spacing) list fewer capsules per cell and give tighter per-cell z bounds, about 6 % off
+/// a rollout (docs/PERFORMANCE.md section 4). Results do not depend on it: the capsule pass equals testing every
+/// capsule.
+pub const BROAD_PHASE_CELL_M: f32 = 0.02;
+
+/// Extra inflation in m of a capsule's bounding box in [`CapsuleData::may_reach`], far above the rounding error of
+/// the narrow phase's distance (about 1e-7 m at bed scale), so the reject never drops a contact.
+const REACH_SLACK_M: f32 = 1e-4;
 
 /// Extra inflation in m of every capsule's x-y bounds in the broad phase. Collision margins up to this value use the
 /// broad phase; larger margins fall back to testing every capsule (correct, slower).
@@ -79,6 +86,13 @@ struct CapsuleData {
     radius_m: f32,
     /// Highest z of the capsule surface, m.
     top_z_m: f32,
+    /// Lower corner of the capsule's bounding box, inflated by [`REACH_SLACK_M`], m.
+    bounds_lo_m: Vec3,
+    /// Upper corner of the capsule's bounding box, inflated by [`REACH_SLACK_M`], m.
+    bounds_hi_m: Vec3,
+    /// Contact normal for a vertex exactly under the axis: sideways, perpendicular to the axis (+x for a vertical
+    /// axis).
+    under_axis_normal: Vec3,
 }
 
 impl CapsuleData {
@@ -92,7 +106,20 @@ impl CapsuleData {
             inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
             radius_m: c.radius,
             top_z_m: a.z.max(b.z) + c.radius,
+            bounds_lo_m: a.min(b) - Vec3::splat(c.radius + REACH_SLACK_M),
+            bounds_hi_m: a.max(b) + Vec3::splat(c.radius + REACH_SLACK_M),
+            under_axis_normal: Vec3::Z.cross(ab).try_normalize().unwrap_or(Vec3::X),
         }
+    }
+
+    /// False only if `p` lies outside the capsule's bounding box inflated by `margin` plus [`REACH_SLACK_M`], where
+    /// [`resolve_capsule`] is certain to find no contact (its region, under-bulge included, lies inside the box
+    /// inflated by `margin`; the slack covers rounding). A cheap exact reject in front of the narrow phase.
+    #[inline]
+    fn may_reach(&self, p: Vec3, margin: f32) -> bool {
+        let lo = self.bounds_lo_m - Vec3::splat(margin);
+        let hi = self.bounds_hi_m + Vec3::splat(margin);
+        (p.x > lo.x) & (p.y > lo.y) & (p.z > lo.z) & (p.x < hi.x) & (p.y < hi.y) & (p.z < hi.z)
     }
 
     #[inline]
@@ -116,6 +143,16 @@ pub fn capsule_closest_surface_point(capsule: &Capsule, p: Vec3) -> Vec3 {
     c + n * d.radius_m
 }
 
+/// One capsule of a broad-phase cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct CellItem {
+    /// Index into the world's capsules.
+    capsule: u32,
+    /// Bound in m on the z of any point of the cell this capsule (with margin m) can touch, minus m (see
+    /// `CapsuleGrid::build`).
+    top_z_m: f32,
+}
+
 /// 2-D uniform grid over the capsules' inflated x-y bounds: per cell the ids of capsules that may touch it.
 #[derive(Clone, Debug, PartialEq)]
 struct CapsuleGrid {
@@ -124,8 +161,9 @@ struct CapsuleGrid {
     n_cy: usize,
     /// CSR offsets: the capsules of cell `k` are `items[cell_start[k]..cell_start[k + 1]]`.
     cell_start: Vec<u32>,
-    items: Vec<u32>,
-    /// Highest capsule top z in each cell, m (`-inf` for an empty cell).
+    items: Vec<CellItem>,
+    /// Per cell, a bound in m on the z of any point of the cell that a capsule (with margin m) can touch, minus m:
+    /// below the capsules' tops beside their axes (see `build`); `-inf` for an empty cell.
     cell_top_z_m: Vec<f32>,
 }
 
@@ -163,7 +201,8 @@ impl CapsuleGrid {
         let cell_of = |v: f32, o: f32, n: usize| {
             (((v - o) / BROAD_PHASE_CELL_M).floor().max(0.0) as usize).min(n - 1)
         };
-        let mut per_cell: Vec<Vec<u32>> = vec![Vec::new(); n_cx * n_cy];
+        let mut per_cell: Vec<Vec<CellItem>> = vec![Vec::new(); n_cx * n_cy];
+        let mut cell_top_z_m = vec![f32::NEG_INFINITY; n_cx * n_cy];
         // Half the diagonal of a cell: a cell whose centre is farther than this plus the inflated radius from a
         // capsule's axis (projected on x-y) holds no point within the inflated radius of it.
         let half_diagonal = BROAD_PHASE_CELL_M * std::f32::consts::FRAC_1_SQRT_2;
@@ -181,24 +220,34 @@ impl CapsuleGrid {
                     } else {
                         0.0
                     };
-                    if (centre - (a + ab * t)).length() <= keep {
-                        per_cell[cy * n_cx + cx].push(k as u32);
+                    let centre_distance = (centre - (a + ab * t)).length();
+                    if centre_distance <= keep {
+                        // Highest z this capsule's contact region reaches above the cell, for any margin m up to
+                        // the slack s: every point q of the cell lies at least d = max(0, centre distance - half
+                        // diagonal) from the projected axis, so a contact needs q_z < z_axis + sqrt((r + m)^2 - d^2)
+                        // <= z_axis + sqrt((r + s)^2 - d^2) - (s - m) (the root grows at least as fast as r + m).
+                        // Stored without the margin (the test adds it), plus the rounding slack.
+                        let d = (centre_distance - half_diagonal).max(0.0);
+                        let reach = c.radius_m + BROAD_PHASE_SLACK_M;
+                        let rise = (reach * reach - d * d).max(0.0).sqrt();
+                        let axis_top = c.top_z_m - c.radius_m;
+                        let top = axis_top + rise - BROAD_PHASE_SLACK_M + REACH_SLACK_M;
+                        per_cell[cy * n_cx + cx].push(CellItem {
+                            capsule: k as u32,
+                            top_z_m: top,
+                        });
+                        let cell_top = &mut cell_top_z_m[cy * n_cx + cx];
+                        *cell_top = cell_top.max(top);
                     }
                 }
             }
         }
         let mut cell_start = Vec::with_capacity(per_cell.len() + 1);
         let mut items = Vec::new();
-        let mut cell_top_z_m = Vec::with_capacity(per_cell.len());
         cell_start.push(0);
         for cell in &per_cell {
             items.extend_from_slice(cell);
             cell_start.push(items.len() as u32);
-            cell_top_z_m.push(
-                cell.iter()
-                    .map(|&k| caps[k as usize].top_z_m)
-                    .fold(f32::NEG_INFINITY, f32::max),
-            );
         }
         CapsuleGrid {
             origin: lo,
@@ -208,6 +257,12 @@ impl CapsuleGrid {
             items,
             cell_top_z_m,
         }
+    }
+
+    /// The capsules of cell `cell`, in ascending order.
+    #[inline]
+    fn cell_items(&self, cell: usize) -> &[CellItem] {
+        &self.items[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize]
     }
 
     /// The cell containing `p` in x-y, if inside the grid.
@@ -344,14 +399,129 @@ impl CollisionWorld {
             if p.z > self.grid.cell_top_z_m[cell] + margin {
                 return contacts;
             }
-            let range =
-                self.grid.cell_start[cell] as usize..self.grid.cell_start[cell + 1] as usize;
-            for &k in &self.grid.items[range] {
-                let c = &self.capsule_data[k as usize];
-                if p.z <= c.top_z_m + margin {
-                    contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
+            contacts += self.resolve_cell_capsules(cell, p, x_prev, margin, mu);
+        }
+        contacts
+    }
+
+    /// Projects `p`, a point of broad-phase cell `cell`, out of every capsule it is within reach of, in capsule
+    /// order: exactly what testing all capsules would do (the tests check this), using the cell's list.
+    ///
+    /// The cell's list and its per-capsule z bounds are complete for the point where it starts. After a push the
+    /// point has moved: the z bounds no longer apply, and the list stays complete only within
+    /// `BROAD_PHASE_SLACK_M - margin` of the cell in x-y (a capsule is listed if it reaches within the slack of the
+    /// cell). A push by depth d moves the point by at most (1 + mu) d (the normal push plus the friction
+    /// correction, which is at most mu d), so once the pushes add up to that distance (a vertex that started
+    /// centimetres deep inside a body part) the point finishes over all the remaining capsules.
+    #[inline]
+    fn resolve_cell_capsules(
+        &self,
+        cell: usize,
+        p: &mut Vec3,
+        x_prev: Vec3,
+        margin: f32,
+        mu: f32,
+    ) -> u32 {
+        let mut contacts = 0;
+        let mut pushed_m = 0.0f32;
+        for item in self.grid.cell_items(cell) {
+            // An exact reject while the point has not moved: the capsule's bound over this cell.
+            if contacts == 0 && p.z > item.top_z_m + margin {
+                continue;
+            }
+            let k = item.capsule as usize;
+            let c = &self.capsule_data[k];
+            // The capsule's own z test, then another exact reject, its bounding box.
+            if (p.z <= c.top_z_m + margin) & c.may_reach(*p, margin)
+                && let Some(depth_m) = push_out_of_capsule(c, p, x_prev, margin, mu)
+            {
+                contacts += 1;
+                pushed_m += depth_m;
+                if (1.0 + mu) * pushed_m >= BROAD_PHASE_SLACK_M - margin - REACH_SLACK_M {
+                    return contacts + self.resolve_capsules_after(k, p, x_prev, margin, mu);
                 }
             }
+        }
+        contacts
+    }
+
+    /// Projects `p` out of every capsule after capsule `k` that it is within reach of, in order, without the broad
+    /// phase (the rare case of [`CollisionWorld::resolve_cell_capsules`]).
+    #[cold]
+    #[inline(never)]
+    fn resolve_capsules_after(
+        &self,
+        k: usize,
+        p: &mut Vec3,
+        x_prev: Vec3,
+        margin: f32,
+        mu: f32,
+    ) -> u32 {
+        let mut contacts = 0;
+        for c in &self.capsule_data[k + 1..] {
+            if (p.z <= c.top_z_m + margin) & c.may_reach(*p, margin) {
+                contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
+            }
+        }
+        contacts
+    }
+
+    /// [`CollisionWorld::resolve_capsules`] for every free vertex of `x`, with the same operations per vertex in
+    /// the same order (so bit-identical results), in three passes:
+    /// 1. SIMD: every free vertex's cell as in [`CapsuleGrid::cell`];
+    /// 2. branch-free: the cell's z test, compacting the vertices that pass into a candidate list;
+    /// 3. the exact projection of the candidates only.
+    ///
+    /// Most vertices (over the mattress, or above every capsule of their cell) never reach the third pass, and the
+    /// first two have no data-dependent branch.
+    fn resolve_capsules_soa(
+        &self,
+        x: &mut Coords,
+        x_prev: &Coords,
+        w: &[f32],
+        margin: f32,
+        mu: f32,
+        scratch: &mut CapsuleScratch,
+    ) -> u32 {
+        let n = w.len();
+        let mut contacts = 0;
+        if margin > BROAD_PHASE_SLACK_M {
+            for i in 0..n {
+                if w[i] > 0.0 {
+                    let mut p = x.get(i);
+                    contacts += self.resolve_capsules(&mut p, x_prev.get(i), margin, mu);
+                    x.set(i, p);
+                }
+            }
+            return contacts;
+        }
+        let g = &self.grid;
+        // 1. Each free vertex's cell, `NO_CELL` outside the grid (SIMD).
+        let cells = &mut scratch.cells;
+        cells.resize(n, NO_CELL);
+        vertex_cells(g, &x.x[..n], &x.y[..n], w, cells);
+        // 2. The cell's z test, compacting the vertices that pass into the candidates (vertex, cell) without a
+        // branch.
+        let candidates = &mut scratch.candidates;
+        candidates.clear();
+        candidates.resize(n, [0, 0]);
+        let pz = &x.z[..n];
+        let last = g.cell_top_z_m.len() - 1;
+        let mut m = 0;
+        for (i, &cell) in cells.iter().enumerate() {
+            let valid = cell != NO_CELL;
+            // As in the scalar path, only a vertex strictly above the bound is left out (a NaN z is not).
+            let above = pz[i] > g.cell_top_z_m[(cell as usize).min(last)] + margin;
+            candidates[m] = [i as u32, cell];
+            m += (valid & !above) as usize;
+        }
+        // 3. The projections.
+        for &[i, cell] in &candidates[..m] {
+            let i = i as usize;
+            let mut p = x.get(i);
+            contacts +=
+                self.resolve_cell_capsules(cell as usize, &mut p, x_prev.get(i), margin, mu);
+            x.set(i, p);
         }
         contacts
     }
@@ -367,6 +537,7 @@ impl CollisionWorld {
         &self,
         x: &mut Coords,
         spare: &mut Coords,
+        scratch: &mut CapsuleScratch,
         x_prev: &Coords,
         w: &[f32],
         margin: f32,
@@ -429,13 +600,7 @@ impl CollisionWorld {
             );
         }
         if !self.capsule_data.is_empty() {
-            for i in 0..w.len() {
-                if w[i] > 0.0 {
-                    let mut p = x.get(i);
-                    contacts += self.resolve_capsules(&mut p, x_prev.get(i), margin, mu);
-                    x.set(i, p);
-                }
-            }
+            contacts += self.resolve_capsules_soa(x, x_prev, w, margin, mu, scratch);
         }
         if let Some(s) = sphere {
             let reach = s.radius_m + margin;
@@ -463,6 +628,51 @@ impl CollisionWorld {
             );
         }
         contacts
+    }
+}
+
+/// Reusable buffers of the capsule pass (no allocation once sized).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct CapsuleScratch {
+    /// Per vertex: its broad-phase cell, [`NO_CELL`] if it has none or is grasped.
+    cells: Vec<u32>,
+    /// (vertex, cell) of the vertices that may touch a capsule.
+    candidates: Vec<[u32; 2]>,
+}
+
+/// Marks a vertex without a broad-phase cell in [`CapsuleScratch::cells`].
+const NO_CELL: u32 = u32::MAX;
+
+/// `f as u32` (truncation) for `f` in [0, 2^23), in float arithmetic that vectorises (an `as` cast saturates, which
+/// SSE2 to AVX-512 code generation does lane by lane): adding and subtracting 2^23 rounds `f` to the nearest integer
+/// r exactly, r - 1 if that rounded up is the floor, and the bits of r + 2^23 hold r in their mantissa. Any value
+/// for other inputs (the caller discards those lanes).
+#[inline(always)]
+fn small_floor(f: f32) -> u32 {
+    const TWO_23: f32 = 8_388_608.0;
+    let r = (f + TWO_23) - TWO_23;
+    let r = if r > f { r - 1.0 } else { r };
+    (r + TWO_23).to_bits().wrapping_sub(TWO_23.to_bits())
+}
+
+/// For every vertex: its cell of `g` (the expressions of [`CapsuleGrid::cell`], so NaN coordinates fail too) if the
+/// vertex is free (`w > 0`) and inside the grid, else [`NO_CELL`]. Branch-free and gather-free, so the loop is SIMD.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn vertex_cells(g: &CapsuleGrid, px: &[f32], py: &[f32], w: &[f32], out: &mut [u32]) {
+    let n = out.len();
+    let (px, py, w) = (&px[..n], &py[..n], &w[..n]);
+    let (n_cx, n_cy) = (g.n_cx as f32, g.n_cy as f32);
+    let (ox, oy) = (g.origin.x, g.origin.y);
+    let row = g.n_cx as u32;
+    for i in 0..n {
+        let fx = (px[i] - ox) / BROAD_PHASE_CELL_M;
+        let fy = (py[i] - oy) / BROAD_PHASE_CELL_M;
+        let inside = (fx >= 0.0) & (fy >= 0.0) & (fx < n_cx) & (fy < n_cy);
+        // Equal to `CapsuleGrid::cell`'s casts when inside; wrapping arithmetic for the discarded lanes.
+        let cell = small_floor(fy)
+            .wrapping_mul(row)
+            .wrapping_add(small_floor(fx));
+        out[i] = if (w[i] > 0.0) & inside { cell } else { NO_CELL };
     }
 }
 
@@ -575,7 +785,7 @@ fn friction_lane(q: [f32; 3], dx: [f32; 3], n: [f32; 3], depth: f32, mu: f32) ->
 }
 
 /// [`resolve_box`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
-#[inline(never)]
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 pub(crate) fn resolve_box_soa(
     b: &BoxCollider,
     px: &[f32],
@@ -668,7 +878,7 @@ pub(crate) fn resolve_box_soa(
 }
 
 /// [`resolve_plane`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
-#[inline(never)]
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 pub(crate) fn resolve_plane_soa(
     pl: &Plane,
     px: &[f32],
@@ -711,7 +921,7 @@ pub(crate) fn resolve_plane_soa(
 }
 
 /// [`resolve_sphere`] for every free vertex of `p`, branch-free, written to `o` (non-contacts copied unchanged).
-#[inline(never)]
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn resolve_sphere_soa(
     s: &SphereMotion,
     px: &[f32],
@@ -863,8 +1073,20 @@ fn resolve_plane(pl: &Plane, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -
 
 /// Static capsule with the under-bulge treated as solid: for a vertex below the closest axis point (but above the
 /// capsule's bottom) only the horizontal offset counts, so the contact normal has n_z >= 0 (physics.md 3.4).
-#[inline]
+#[inline(always)]
 fn resolve_capsule(c: &CapsuleData, p: &mut Vec3, x_prev: Vec3, margin: f32, mu: f32) -> bool {
+    push_out_of_capsule(c, p, x_prev, margin, mu).is_some()
+}
+
+/// [`resolve_capsule`], returning the penetration depth in m of a contact.
+#[inline(always)]
+fn push_out_of_capsule(
+    c: &CapsuleData,
+    p: &mut Vec3,
+    x_prev: Vec3,
+    margin: f32,
+    mu: f32,
+) -> Option<f32> {
     let reach = c.radius_m + margin;
     let axis_point = c.closest_axis_point(*p);
     let mut delta = *p - axis_point;
@@ -874,21 +1096,21 @@ fn resolve_capsule(c: &CapsuleData, p: &mut Vec3, x_prev: Vec3, margin: f32, mu:
     }
     let dist2 = delta.length_squared();
     if dist2 >= reach * reach {
-        return false;
+        return None;
     }
     let dist = dist2.sqrt();
     let normal = if dist > 1e-9 {
         delta / dist
     } else if clamped {
         // Exactly under the axis: leave sideways, perpendicular to the axis (or along +x for a vertical axis).
-        Vec3::Z.cross(c.ab).try_normalize().unwrap_or(Vec3::X)
+        c.under_axis_normal
     } else {
         Vec3::Z
     };
     let depth = reach - dist;
     *p += normal * depth;
     apply_friction(p, x_prev, Vec3::ZERO, normal, depth, mu);
-    true
+    Some(depth)
 }
 
 /// Kinematic sphere moving from `centre_prev` to `centre` during the substep; friction acts on the vertex motion
@@ -1080,40 +1302,78 @@ mod tests {
 
     #[test]
     fn broad_phase_finds_the_same_contacts_as_testing_every_capsule() {
+        // Tilted, overlapping capsules of body-like sizes, and points both anywhere and in the 4 cm shell around a
+        // random capsule's reach (where the cells' z bounds and the bounding-box reject decide, and where a push
+        // into a neighbouring capsule starts a chain), under-bulges included; at the solver's margin and at the
+        // largest margin the broad phase takes.
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let capsules: Vec<Capsule> = (0..15)
             .map(|_| {
                 let a = Vec3::new(
                     rng.random_range(-0.4..0.4),
                     rng.random_range(-0.9..0.9),
-                    0.65,
+                    rng.random_range(0.62..0.72),
                 );
                 let b = a + Vec3::new(
                     rng.random_range(-0.2..0.2),
                     rng.random_range(-0.3..0.3),
-                    0.02,
+                    rng.random_range(-0.08..0.08),
                 );
                 Capsule::new(a, b, rng.random_range(0.03..0.1))
             })
             .collect();
-        let world = CollisionWorld::new(capsules, vec![], None);
-        for _ in 0..5000 {
-            let p0 = Vec3::new(
-                rng.random_range(-0.7..0.7),
-                rng.random_range(-1.3..1.3),
-                rng.random_range(0.5..0.9),
-            );
-            let mut with_grid = p0;
-            world.resolve_static(&mut with_grid, p0, 0.006, 0.5);
-            let mut brute = p0;
-            for c in &world.capsule_data {
-                resolve_capsule(c, &mut brute, p0, 0.006, 0.5);
+        let world = CollisionWorld::new(capsules.clone(), vec![], None);
+        let mut contacts = 0;
+        for k in 0..40_000 {
+            let p0 = if k % 2 == 0 {
+                Vec3::new(
+                    rng.random_range(-0.7..0.7),
+                    rng.random_range(-1.3..1.3),
+                    rng.random_range(0.5..0.9),
+                )
+            } else {
+                let c = &capsules[rng.random_range(0..capsules.len())];
+                let axis = c.segment.a + (c.segment.b - c.segment.a) * rng.random_range(0.0..1.0);
+                let dir = random_vec(&mut rng, 1.0).try_normalize().unwrap_or(Vec3::Z);
+                axis + dir * (c.radius + rng.random_range(-0.02..0.02))
+            };
+            for margin in [0.006, BROAD_PHASE_SLACK_M] {
+                let mut with_grid = p0;
+                contacts += world.resolve_static(&mut with_grid, p0, margin, 0.5);
+                let mut brute = p0;
+                for c in &world.capsule_data {
+                    resolve_capsule(c, &mut brute, p0, margin, 0.5);
+                }
+                assert_eq!(
+                    with_grid.to_array().map(f32::to_bits),
+                    brute.to_array().map(f32::to_bits),
+                    "at {p0}, margin {margin}"
+                );
             }
-            assert_eq!(
-                with_grid.to_array().map(f32::to_bits),
-                brute.to_array().map(f32::to_bits),
-                "at {p0}"
-            );
+        }
+        assert!(contacts > 10_000, "only {contacts} contacts");
+    }
+
+    #[test]
+    fn small_floor_truncates_like_a_cast_on_the_grid_range() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut values: Vec<f32> = vec![
+            0.0,
+            0.5,
+            0.999_999_94,
+            1.0,
+            2.5,
+            3.5,
+            8_388_607.0,
+            8_388_607.5,
+        ];
+        for k in 0..2000u32 {
+            let f = k as f32;
+            values.extend([f, f.next_up(), f.next_down().max(0.0), f + 0.5]);
+        }
+        values.extend((0..10_000).map(|_| rng.random_range(0.0..200.0f32)));
+        for f in values {
+            assert_eq!(small_floor(f), f as u32, "{f}");
         }
     }
 
@@ -1211,7 +1471,16 @@ mod tests {
         }
         let mut spare = Coords::default();
         spare.resize(n);
-        let contacts = world.resolve_all(&mut x, &mut spare, &prev, &w, margin, mu, Some(sphere));
+        let contacts = world.resolve_all(
+            &mut x,
+            &mut spare,
+            &mut CapsuleScratch::default(),
+            &prev,
+            &w,
+            margin,
+            mu,
+            Some(sphere),
+        );
         assert_eq!(contacts, expected_contacts);
         assert!(
             contacts > 300,

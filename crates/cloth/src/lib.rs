@@ -49,5 +49,5 @@ pub use gripper::Gripper;
 pub use mesh::{ClothMesh, ConstraintFamily, GridSpec, MeshError};
 pub use params::{ClothParams, ParamsError};
 pub use parry3d::shape::Capsule;
-pub use solver::{Divergence, DivergenceReason, Solver, StepStats, step};
+pub use solver::{Divergence, DivergenceReason, Solver, StepStats, simd_target, step};
 pub use state::ClothState;

@@ -31,14 +31,26 @@
 //! reciprocal square roots, reductions only by exact max), so results are bit-identical across machines and runs.
 
 use glam::Vec3;
+use multiversion::multiversion;
 use thiserror::Error;
 
-use crate::collide::{CollisionWorld, SphereMotion};
+use crate::collide::{CapsuleScratch, CollisionWorld, SphereMotion};
 use crate::gripper::Gripper;
 use crate::mesh::ClothMesh;
 use crate::params::ClothParams;
 use crate::soa::Coords;
 use crate::state::ClothState;
+
+/// The instruction set the solver's SIMD loops were dispatched to on this machine: `"avx512"`, `"avx2"` or
+/// `"sse2"` (the x86-64 baseline, also any other architecture's scalar build). Every choice computes the same bits.
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+pub fn simd_target() -> &'static str {
+    multiversion::target::match_target! {
+        "x86_64+avx512f" => "avx512",
+        "x86_64+avx2" => "avx2",
+        _ => "sse2",
+    }
+}
 
 /// What one call to [`step`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,29 +149,37 @@ struct Coeffs {
 fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
     let mut plan = Vec::new();
     let row = |j: usize| (j * nx) as u32;
-    let mut push = |stencil, kind| plan.push(Sweep { stencil, kind });
+    // Colours are numbered in plan order; only sweeps of one colour may be merged.
+    let mut colour = 0u32;
+    let mut last_colour = u32::MAX;
+    let mut push = |stencil, colour: u32, kind| {
+        push_merged(&mut plan, colour == last_colour, Sweep { stencil, kind });
+        last_colour = colour;
+    };
     if nx >= 2 {
         // Stretch x, even i then odd i, one row at a time so that pairs never straddle two rows.
         for first in 0..2 {
+            colour += 1;
             for j in 0..ny {
                 let kind = SweepKind::Pairs {
                     start: row(j) + first,
                     end: row(j + 1),
                 };
-                push(Stencil::StretchX, kind);
+                push(Stencil::StretchX, colour, kind);
             }
         }
     }
     if ny >= 2 {
         // Stretch y, rows j and j + 1 for even j, then odd j.
         for first in 0..2 {
+            colour += 1;
             for j in (first..ny - 1).step_by(2) {
                 let kind = SweepKind::Offset {
                     start: row(j),
                     off: nx as u32,
                     len: nx as u32,
                 };
-                push(Stencil::StretchY, kind);
+                push(Stencil::StretchY, colour, kind);
             }
         }
     }
@@ -167,13 +187,14 @@ fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
         // Shear (i, j)-(i+1, j+1) for even j, odd j; then (i+1, j)-(i, j+1) for even j, odd j.
         for (base, off) in [(0, nx + 1), (1, nx - 1)] {
             for first in 0..2 {
+                colour += 1;
                 for j in (first..ny - 1).step_by(2) {
                     let kind = SweepKind::Offset {
                         start: row(j) + base,
                         off: off as u32,
                         len: (nx - 1) as u32,
                     };
-                    push(Stencil::Shear, kind);
+                    push(Stencil::Shear, colour, kind);
                 }
             }
         }
@@ -181,29 +202,77 @@ fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
     if nx >= 3 {
         // Bend x: i mod 4 in {0, 1}, then in {2, 3}.
         for first in [0, 2] {
+            colour += 1;
             for j in 0..ny {
                 let kind = SweepKind::SkipOnePairs {
                     start: row(j) + first,
                     end: row(j + 1),
                 };
-                push(Stencil::BendX, kind);
+                push(Stencil::BendX, colour, kind);
             }
         }
     }
     if ny >= 3 {
         // Bend y: j mod 4 in {0, 1}, then in {2, 3}.
         for first in [0, 2] {
+            colour += 1;
             for j in (0..ny - 2).filter(|j| j % 4 / 2 == first / 2) {
                 let kind = SweepKind::Offset {
                     start: row(j),
                     off: 2 * nx as u32,
                     len: nx as u32,
                 };
-                push(Stencil::BendY, kind);
+                push(Stencil::BendY, colour, kind);
             }
         }
     }
     plan
+}
+
+/// Appends `sweep` to `plan`, or, if it belongs to the same colour as the last sweep and continues it without
+/// changing the stencil's pairing, extends the last sweep instead: the same constraints in fewer, longer SIMD loops
+/// (e.g. the even-i stretch pairs of all rows of an even-width grid are one run). Constraints of one colour are
+/// independent, so grouping them differently gives the same numbers.
+fn push_merged(plan: &mut Vec<Sweep>, same_colour: bool, sweep: Sweep) {
+    if same_colour
+        && let Some(last) = plan.last_mut()
+        && last.stencil == sweep.stencil
+    {
+        let merged = match (last.kind, sweep.kind) {
+            // Pairs (start + 2k, start + 2k + 1): the next run must start on the same parity.
+            (SweepKind::Pairs { start, end }, SweepKind::Pairs { start: s2, end: e2 })
+                if s2 == end && (end - start) % 2 == 0 =>
+            {
+                Some(SweepKind::Pairs { start, end: e2 })
+            }
+            // Groups of four (c, c + 2), (c + 1, c + 3): the first run must hold whole groups only.
+            (
+                SweepKind::SkipOnePairs { start, end },
+                SweepKind::SkipOnePairs { start: s2, end: e2 },
+            ) if s2 == end && (end - start) % 4 == 0 => {
+                Some(SweepKind::SkipOnePairs { start, end: e2 })
+            }
+            // Runs a[k] - a[k + off]: contiguous first ranges, still disjoint from the second ranges.
+            (
+                SweepKind::Offset { start, off, len },
+                SweepKind::Offset {
+                    start: s2,
+                    off: o2,
+                    len: l2,
+                },
+            ) if o2 == off && s2 == start + len && len + l2 <= off => Some(SweepKind::Offset {
+                start,
+                off,
+                len: len + l2,
+            }),
+            _ => None,
+        };
+        if let Some(kind) = merged {
+            last.kind = kind;
+            return;
+        }
+    }
+    plan.push(sweep);
 }
 
 /// Projects one distance constraint C = |x_i - x_j| - l0 from lambda = 0 (Macklin et al. 2016 eq. 18):
@@ -286,7 +355,7 @@ fn run_sweep(p: &mut Coords, w: &[f32], kind: SweepKind, c: Coeffs) {
 
 /// Constraints between `a[k]` and `b[k]` for every k (the slices are disjoint, so the loop is SIMD). Not inlined:
 /// the slice parameters carry the no-alias guarantee the vectoriser needs.
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sweep_runs(
     xa: &mut [f32],
     ya: &mut [f32],
@@ -309,7 +378,7 @@ fn sweep_runs(
 }
 
 /// Constraints `(2k, 2k + 1)` of the run (the compiler de-interleaves the pairs into SIMD lanes).
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sweep_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
     let (xs, _) = x.as_chunks_mut::<2>();
     let (ys, _) = y.as_chunks_mut::<2>();
@@ -323,7 +392,7 @@ fn sweep_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs
 }
 
 /// Constraints `(4k, 4k + 2)` and `(4k + 1, 4k + 3)` of the run.
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
     let (xs, xt) = x.as_chunks_mut::<4>();
     let (ys, yt) = y.as_chunks_mut::<4>();
@@ -345,7 +414,7 @@ fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], 
 /// Kinematic vertices (w = 0) are exactly the grasped ones: their position is overwritten by the gripper right after
 /// this and their velocity is recomputed from positions at the end of the substep, so predicting them too changes
 /// nothing and keeps the loop free of branches (SIMD).
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn predict_axis(x: &mut [f32], x_prev: &mut [f32], v: &mut [f32], g_h: f32, damp: f32, h: f32) {
     let n = x.len();
     let (x_prev, v) = (&mut x_prev[..n], &mut v[..n]);
@@ -358,7 +427,7 @@ fn predict_axis(x: &mut [f32], x_prev: &mut [f32], v: &mut [f32], g_h: f32, damp
 }
 
 /// Velocity of one coordinate from positions: v = (x - x_prev) / h, computed as (x - x_prev) * (1 / h).
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn velocity_axis(v: &mut [f32], x: &[f32], x_prev: &[f32], inv_h: f32) {
     let n = v.len();
     let (x, x_prev) = (&x[..n], &x_prev[..n]);
@@ -369,7 +438,7 @@ fn velocity_axis(v: &mut [f32], x: &[f32], x_prev: &[f32], inv_h: f32) {
 
 /// Largest |v|^2 over all vertices, and whether any |v|^2 is not finite (a non-finite position or velocity always
 /// gives one). Eight independent lanes; max is exact, so the split does not change the result.
-#[inline(never)]
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn max_speed2(vx: &[f32], vy: &[f32], vz: &[f32]) -> (f32, bool) {
     const LANES: usize = 8;
     let mut lane_max = [0.0f32; LANES];
@@ -411,6 +480,8 @@ pub struct Solver {
     v: Coords,
     /// Second position buffer in m: the collision passes write into it and swap it with `x`.
     x_spare: Coords,
+    /// Buffers of the capsule pass.
+    capsule_scratch: CapsuleScratch,
 }
 
 impl Solver {
@@ -622,6 +693,7 @@ impl Solver {
         world.resolve_all(
             &mut self.x,
             &mut self.x_spare,
+            &mut self.capsule_scratch,
             &self.x_prev,
             &self.inv_mass,
             params.collision_margin_m,
