@@ -24,6 +24,10 @@ fn bench_quick_json_has_every_row() {
     assert_eq!(r["quick"], true);
     positive(&r["machine"]["cpus"], "machine.cpus");
     assert!(r["machine"]["cpu_model"].is_string());
+    assert!(matches!(
+        r["machine"]["simd"].as_str(),
+        Some("avx512" | "avx2" | "sse2")
+    ));
     assert_eq!(r["config"]["vertices"], 40 * 53);
     positive(&r["scene"]["median_ms"], "scene");
     positive(&r["rollout"]["median_ms"], "rollout");

@@ -16,7 +16,9 @@
 //! a fixed stencil between vertex `(i, j)` and a neighbour, with one rest length per family, so no index lists are
 //! read. Each family is split into colours whose constraints share no vertex (physics.md 3.1, 4), so the
 //! constraints of one colour are independent and one Gauss-Seidel pass over a colour equals a Jacobi pass over it;
-//! the compiler then turns each colour into SIMD loops (SSE2, the x86-64 baseline; no per-machine flags):
+//! the compiler then turns each colour into SIMD loops, compiled three times by `multiversion` (AVX-512, AVX2 and
+//! the x86-64 baseline SSE2; no per-machine build flags) and dispatched once to the widest the machine has
+//! ([`simd_target`]). Runs of one colour that are contiguous are merged into one loop ([`push_merged`]):
 //! - stretch x `(i, j)-(i+1, j)`: even i, odd i (adjacent pairs of one row, de-interleaved by the compiler);
 //! - stretch y `(i, j)-(i, j+1)`: even j, odd j (two contiguous rows);
 //! - shear `(i, j)-(i+1, j+1)` for even j, odd j, then `(i+1, j)-(i, j+1)` for even j, odd j;
@@ -27,8 +29,9 @@
 //! of the mesh's constraint list; only the order differs (the original order is kept by
 //! [`crate::reference::ReferenceSolver`], which the tests compare against). Collisions first test every vertex
 //! against every collider's bounds in branch-free passes and only run the exact projection for candidates.
-//! Every lane computes the same IEEE operations in the same order on any x86-64 machine (no FMA, no approximate
-//! reciprocal square roots, reductions only by exact max), so results are bit-identical across machines and runs.
+//! Every lane computes the same IEEE operations in the same order at every SIMD width on any x86-64 machine (no FMA,
+//! no approximate reciprocal square roots, reductions only by exact max), so results are bit-identical across
+//! machines and runs (tests/integration/determinism.rs checks the bits the SSE2-only build recorded).
 
 use glam::Vec3;
 use multiversion::multiversion;

@@ -203,7 +203,8 @@ fn throughput(
     Ok((actions.len() as f64 / median(&mut seconds), last))
 }
 
-/// Machine description: logical CPUs and the CPU model named by /proc/cpuinfo (when readable).
+/// Machine description: logical CPUs, the CPU model named by /proc/cpuinfo (when readable) and the SIMD width the
+/// solver dispatched to.
 fn machine() -> Value {
     let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
     let model = std::fs::read_to_string("/proc/cpuinfo")
@@ -215,7 +216,7 @@ fn machine() -> Value {
                 .map(|(_, m)| m.trim().to_string())
         })
         .unwrap_or_else(|| "unknown".to_string());
-    json!({ "cpus": cpus, "cpu_model": model })
+    json!({ "cpus": cpus, "cpu_model": model, "simd": cloth::simd_target() })
 }
 
 /// Runs every measurement and returns the JSON report.
@@ -379,9 +380,10 @@ fn report_text(r: &Value) -> String {
     let m = &r["machine"];
     let c = &r["config"];
     out.push_str(&format!(
-        "machine: {} logical CPUs, {}\nblanket {} x {} = {} vertices, {} substeps per {:.1} ms step, {} body points{}\n\n",
+        "machine: {} logical CPUs, {}, solver SIMD {}\nblanket {} x {} = {} vertices, {} substeps per {:.1} ms step, {} body points{}\n\n",
         m["cpus"],
         m["cpu_model"].as_str().unwrap_or("unknown"),
+        m["simd"].as_str().unwrap_or("unknown"),
         c["n_x"],
         c["n_y"],
         c["vertices"],
