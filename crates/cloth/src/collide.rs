@@ -389,10 +389,7 @@ impl CollisionWorld {
             return contacts;
         }
         if margin > BROAD_PHASE_SLACK_M {
-            for c in &self.capsule_data {
-                contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
-            }
-            return contacts;
+            return self.resolve_capsules_from(0, p, x_prev, margin, mu);
         }
         if let Some(cell) = self.grid.cell(*p) {
             // z test: nothing in this cell reaches up to the vertex.
@@ -438,27 +435,28 @@ impl CollisionWorld {
                 contacts += 1;
                 pushed_m += depth_m;
                 if (1.0 + mu) * pushed_m >= BROAD_PHASE_SLACK_M - margin - REACH_SLACK_M {
-                    return contacts + self.resolve_capsules_after(k, p, x_prev, margin, mu);
+                    return contacts + self.resolve_capsules_from(k + 1, p, x_prev, margin, mu);
                 }
             }
         }
         contacts
     }
 
-    /// Projects `p` out of every capsule after capsule `k` that it is within reach of, in order, without the broad
-    /// phase (the rare case of [`CollisionWorld::resolve_cell_capsules`]).
-    #[cold]
+    /// Projects `p` out of every capsule from index `first` on that it is within reach of, in order, without the
+    /// broad phase: for margins the broad phase does not cover, and to finish a push chain that left a cell's reach
+    /// ([`CollisionWorld::resolve_cell_capsules`]). The z test and the bounding box only skip capsules the
+    /// projection would leave alone. Not inlined, so that it does not weigh on the registers of the hot loop.
     #[inline(never)]
-    fn resolve_capsules_after(
+    fn resolve_capsules_from(
         &self,
-        k: usize,
+        first: usize,
         p: &mut Vec3,
         x_prev: Vec3,
         margin: f32,
         mu: f32,
     ) -> u32 {
         let mut contacts = 0;
-        for c in &self.capsule_data[k + 1..] {
+        for c in &self.capsule_data[first..] {
             if (p.z <= c.top_z_m + margin) & c.may_reach(*p, margin) {
                 contacts += resolve_capsule(c, p, x_prev, margin, mu) as u32;
             }
