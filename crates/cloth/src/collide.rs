@@ -55,19 +55,21 @@ impl Plane {
     }
 }
 
-/// Side of the broad-phase grid cells over the capsules, in m. physics.md 3.4 proposed 10 cm; 2 cm cells (smaller
-/// than the blanket's 3.2 cm spacing) list fewer capsules per cell and give tighter per-cell z bounds, about 6 % off
-/// a rollout (docs/PERFORMANCE.md section 4). Results do not depend on it: the capsule pass equals testing every
-/// capsule.
-pub const BROAD_PHASE_CELL_M: f32 = 0.02;
+/// Side of the broad-phase grid cells over the capsules, in m. physics.md 3.4 proposed 10 cm; 1.5 cm cells (smaller
+/// than the blanket's 3.2 cm spacing) list fewer capsules per cell and give tighter per-cell z bounds (measured
+/// against 1, 1.25, 2 and 2.5 cm in docs/PERFORMANCE.md section 4). Results do not depend on it: the capsule pass
+/// equals testing every capsule.
+pub const BROAD_PHASE_CELL_M: f32 = 0.015;
 
 /// Extra inflation in m of a capsule's bounding box in [`CapsuleData::may_reach`], far above the rounding error of
 /// the narrow phase's distance (about 1e-7 m at bed scale), so the reject never drops a contact.
 const REACH_SLACK_M: f32 = 1e-4;
 
 /// Extra inflation in m of every capsule's x-y bounds in the broad phase. Collision margins up to this value use the
-/// broad phase; larger margins fall back to testing every capsule (correct, slower).
-pub const BROAD_PHASE_SLACK_M: f32 = 0.03;
+/// broad phase; larger margins fall back to testing every capsule (correct, slower). 1.5 cm: 2.5 times the default
+/// margin of 6 mm, so that a push chain rarely leaves a cell's reach, and short cell lists (3 cm listed about 2.4
+/// capsules per candidate vertex, 1.5 cm about 1.9; 4 % off a rollout, docs/PERFORMANCE.md section 4).
+pub const BROAD_PHASE_SLACK_M: f32 = 0.015;
 
 /// Closest point to `p` on the segment `a + t ab`, `t` in [0, 1]; `inv_len2` = 1 / |ab|^2 (0 if degenerate).
 #[inline]
@@ -500,18 +502,16 @@ impl CollisionWorld {
         vertex_cells(g, &x.x[..n], &x.y[..n], w, cells);
         // 2. The cell's z test, compacting the vertices that pass into the candidates (vertex, cell) without a
         // branch.
+        let flags = &mut scratch.flags;
+        flags.resize(n, 0);
+        candidate_flags(&g.cell_top_z_m, cells, &x.z[..n], margin, flags);
         let candidates = &mut scratch.candidates;
         candidates.clear();
         candidates.resize(n, [0, 0]);
-        let pz = &x.z[..n];
-        let last = g.cell_top_z_m.len() - 1;
         let mut m = 0;
-        for (i, &cell) in cells.iter().enumerate() {
-            let valid = cell != NO_CELL;
-            // As in the scalar path, only a vertex strictly above the bound is left out (a NaN z is not).
-            let above = pz[i] > g.cell_top_z_m[(cell as usize).min(last)] + margin;
+        for (i, (&cell, &flag)) in cells.iter().zip(flags.iter()).enumerate() {
             candidates[m] = [i as u32, cell];
-            m += (valid & !above) as usize;
+            m += flag as usize;
         }
         // 3. The projections.
         for &[i, cell] in &candidates[..m] {
@@ -574,6 +574,10 @@ impl CollisionWorld {
             );
         }
         for pl in &self.planes {
+            // Usually nothing is near the floor: then the whole pass is an identity and is skipped.
+            if !any_free_below_plane(&x.x, &x.y, &x.z, w, pl, margin) {
+                continue;
+            }
             contacts += blockwise(
                 x,
                 spare,
@@ -600,7 +604,9 @@ impl CollisionWorld {
         if !self.capsule_data.is_empty() {
             contacts += self.resolve_capsules_soa(x, x_prev, w, margin, mu, scratch);
         }
-        if let Some(s) = sphere {
+        if let Some(s) = sphere
+            && any_free_in_sphere(&x.x, &x.y, &x.z, w, s.centre, s.radius_m + margin)
+        {
             let reach = s.radius_m + margin;
             contacts += blockwise(
                 x,
@@ -636,6 +642,8 @@ pub(crate) struct CapsuleScratch {
     cells: Vec<u32>,
     /// (vertex, cell) of the vertices that may touch a capsule.
     candidates: Vec<[u32; 2]>,
+    /// Per vertex: 1 if it is a candidate, else 0.
+    flags: Vec<u32>,
 }
 
 /// Marks a vertex without a broad-phase cell in [`CapsuleScratch::cells`].
@@ -671,6 +679,25 @@ fn vertex_cells(g: &CapsuleGrid, px: &[f32], py: &[f32], w: &[f32], out: &mut [u
             .wrapping_mul(row)
             .wrapping_add(small_floor(fx));
         out[i] = if (w[i] > 0.0) & inside { cell } else { NO_CELL };
+    }
+}
+
+/// For every vertex: 1 if it has a cell and is not strictly above the cell's capsule bound `cell_top_z_m + margin`
+/// (as in the scalar path, a NaN z is not above it), else 0. The bound is gathered lane by lane (SIMD gathers where
+/// the machine has them).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn candidate_flags(cell_top_z_m: &[f32], cells: &[u32], pz: &[f32], margin: f32, out: &mut [u32]) {
+    let n = out.len();
+    let (cells, pz) = (&cells[..n], &pz[..n]);
+    // The grid has at least one cell, so `min(last)` is in bounds (and the loop has no bounds check).
+    let Some(last) = cell_top_z_m.len().checked_sub(1) else {
+        return out.fill(0);
+    };
+    let cell_top_z_m = &cell_top_z_m[..=last];
+    for i in 0..n {
+        let cell = cells[i];
+        let above = pz[i] > cell_top_z_m[(cell as usize).min(last)] + margin;
+        out[i] = ((cell != NO_CELL) & !above) as u32;
     }
 }
 
@@ -756,6 +783,49 @@ fn any_in_sphere(px: &[f32], py: &[f32], pz: &[f32], centre: Vec3, reach: f32) -
     for ((&x, &y), &z) in px.iter().zip(py).zip(pz) {
         let (dx, dy, dz) = (x - centre.x, y - centre.y, z - centre.z);
         any |= dx * dx + dy * dy + dz * dz < reach * reach;
+    }
+    any
+}
+
+/// Whether any free vertex (`w > 0`, the only ones [`resolve_plane_soa`] moves) is closer than `margin` to the
+/// half-space `pl`, over the whole cloth (same expression as [`resolve_plane`]; a NaN position is not).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn any_free_below_plane(
+    px: &[f32],
+    py: &[f32],
+    pz: &[f32],
+    w: &[f32],
+    pl: &Plane,
+    margin: f32,
+) -> bool {
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let nrm = pl.normal;
+    let mut any = false;
+    for i in 0..n {
+        let gap = nrm.x * px[i] + nrm.y * py[i] + nrm.z * pz[i] - pl.offset_m - margin;
+        any |= (w[i] > 0.0) & (gap < 0.0);
+    }
+    any
+}
+
+/// Whether any free vertex (`w > 0`, the only ones [`resolve_sphere_soa`] moves) is closer than `reach` to
+/// `centre`, over the whole cloth (same expression as [`resolve_sphere`]).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn any_free_in_sphere(
+    px: &[f32],
+    py: &[f32],
+    pz: &[f32],
+    w: &[f32],
+    centre: Vec3,
+    reach: f32,
+) -> bool {
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let mut any = false;
+    for i in 0..n {
+        let (dx, dy, dz) = (px[i] - centre.x, py[i] - centre.y, pz[i] - centre.z);
+        any |= (w[i] > 0.0) & (dx * dx + dy * dy + dz * dz < reach * reach);
     }
     any
 }

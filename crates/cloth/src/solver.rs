@@ -22,7 +22,8 @@
 //! - stretch x `(i, j)-(i+1, j)`: even i, odd i (adjacent pairs of one row, de-interleaved by the compiler);
 //! - stretch y `(i, j)-(i, j+1)`: even j, odd j (two contiguous rows);
 //! - shear `(i, j)-(i+1, j+1)` for even j, odd j, then `(i+1, j)-(i, j+1)` for even j, odd j;
-//! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3};
+//! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3} (when the width is a multiple of 4, the rows of
+//!   the second colour are one masked run; [`SweepKind::MaskedSkipOnePairs`]);
 //! - bend y `(i, j)-(i, j+2)`: `j mod 4` in {0, 1}, then in {2, 3}.
 //!
 //! Every constraint is projected exactly once per substep with its family's compliance, as in the sequential order
@@ -129,6 +130,18 @@ enum SweepKind {
     Pairs { start: u32, end: u32 },
     /// Skip-one pairs `(c, c + 2)`, `(c + 1, c + 3)` for `c = start + 4k` within `start..end`.
     SkipOnePairs { start: u32, end: u32 },
+    /// The skip-one pairs of several rows merged into one run: as `SkipOnePairs`, but only the pairs `(v, v + 2)`
+    /// whose flag `ColourPlan::pair_flags[flags_at + v - start]` is set (the pairs straddling two rows are not).
+    MaskedSkipOnePairs { start: u32, end: u32, flags_at: u32 },
+}
+
+/// The sweeps of one Gauss-Seidel pass, in solver order, and the lane flags of the masked sweeps.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct ColourPlan {
+    sweeps: Vec<Sweep>,
+    /// One flag per vertex slot of every `MaskedSkipOnePairs` run, 1 if the pair starting at that slot is projected,
+    /// else 0 (`f32`, so the SIMD select needs no conversion).
+    pair_flags: Vec<f32>,
 }
 
 /// One run of constraints of one stencil that share no vertex.
@@ -149,8 +162,8 @@ struct Coeffs {
 
 /// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc). Within a colour no two
 /// constraints share a vertex; colours follow each other, so the plan is one Gauss-Seidel pass.
-fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
-    let mut plan = Vec::new();
+fn colour_plan(nx: usize, ny: usize) -> ColourPlan {
+    let mut plan = ColourPlan::default();
     let row = |j: usize| (j * nx) as u32;
     // Colours are numbered in plan order; only sweeps of one colour may be merged.
     let mut colour = 0u32;
@@ -235,10 +248,13 @@ fn colour_plan(nx: usize, ny: usize) -> Vec<Sweep> {
 /// Appends `sweep` to `plan`, or, if it belongs to the same colour as the last sweep and continues it without
 /// changing the stencil's pairing, extends the last sweep instead: the same constraints in fewer, longer SIMD loops
 /// (e.g. the even-i stretch pairs of all rows of an even-width grid are one run). Constraints of one colour are
-/// independent, so grouping them differently gives the same numbers.
-fn push_merged(plan: &mut Vec<Sweep>, same_colour: bool, sweep: Sweep) {
+/// independent, so grouping them differently gives the same numbers. Skip-one runs separated by a gap that keeps
+/// their groups of four aligned become one masked run (the bend-x rows `4k + 2` of a grid whose width is a multiple
+/// of 4: otherwise rows of nine groups, too short for one 16-lane vector, run scalar).
+fn push_merged(plan: &mut ColourPlan, same_colour: bool, sweep: Sweep) {
+    let flags = &mut plan.pair_flags;
     if same_colour
-        && let Some(last) = plan.last_mut()
+        && let Some(last) = plan.sweeps.last_mut()
         && last.stencil == sweep.stencil
     {
         let merged = match (last.kind, sweep.kind) {
@@ -254,6 +270,37 @@ fn push_merged(plan: &mut Vec<Sweep>, same_colour: bool, sweep: Sweep) {
                 SweepKind::SkipOnePairs { start: s2, end: e2 },
             ) if s2 == end && (end - start) % 4 == 0 => {
                 Some(SweepKind::SkipOnePairs { start, end: e2 })
+            }
+            // Aligned groups with a gap (or a partial last group) between the runs: flag the real pairs.
+            (
+                SweepKind::SkipOnePairs { start, end },
+                SweepKind::SkipOnePairs { start: s2, end: e2 },
+            ) if s2 >= end && (s2 - start) % 4 == 0 => {
+                let flags_at = flags.len() as u32;
+                push_skip_one_flags(flags, start, end, s2);
+                push_skip_one_flags(flags, s2, e2, e2);
+                Some(SweepKind::MaskedSkipOnePairs {
+                    start,
+                    end: e2,
+                    flags_at,
+                })
+            }
+            (
+                SweepKind::MaskedSkipOnePairs {
+                    start,
+                    end,
+                    flags_at,
+                },
+                SweepKind::SkipOnePairs { start: s2, end: e2 },
+            ) if s2 >= end && (s2 - start) % 4 == 0 => {
+                debug_assert_eq!(flags.len(), (flags_at + end - start) as usize);
+                flags.extend(std::iter::repeat_n(0.0, (s2 - end) as usize));
+                push_skip_one_flags(flags, s2, e2, e2);
+                Some(SweepKind::MaskedSkipOnePairs {
+                    start,
+                    end: e2,
+                    flags_at,
+                })
             }
             // Runs a[k] - a[k + off]: contiguous first ranges, still disjoint from the second ranges.
             (
@@ -275,7 +322,13 @@ fn push_merged(plan: &mut Vec<Sweep>, same_colour: bool, sweep: Sweep) {
             return;
         }
     }
-    plan.push(sweep);
+    plan.sweeps.push(sweep);
+}
+
+/// Flags of the slots `start..pad_to` of a skip-one run over `start..end` (`pad_to >= end`): slot `v` holds the pair
+/// `(v, v + 2)` when it is the first or second slot of its group of four and `v + 2` is inside the run.
+fn push_skip_one_flags(flags: &mut Vec<f32>, start: u32, end: u32, pad_to: u32) {
+    flags.extend((start..pad_to).map(|v| f32::from(u8::from((v - start) % 4 < 2 && v + 2 < end))));
 }
 
 /// Projects one distance constraint C = |x_i - x_j| - l0 from lambda = 0 (Macklin et al. 2016 eq. 18):
@@ -322,7 +375,7 @@ fn split_runs(v: &mut [f32], start: usize, off: usize, len: usize) -> (&mut [f32
 }
 
 /// One sweep over independent constraints (see [`SweepKind`]).
-fn run_sweep(p: &mut Coords, w: &[f32], kind: SweepKind, c: Coeffs) {
+fn run_sweep(p: &mut Coords, w: &[f32], flags: &[f32], kind: SweepKind, c: Coeffs) {
     match kind {
         SweepKind::Offset { start, off, len } => {
             let (start, off, len) = (start as usize, off as usize, len as usize);
@@ -350,6 +403,22 @@ fn run_sweep(p: &mut Coords, w: &[f32], kind: SweepKind, c: Coeffs) {
                 &mut p.y[r.clone()],
                 &mut p.z[r.clone()],
                 &w[r],
+                c,
+            );
+        }
+        SweepKind::MaskedSkipOnePairs {
+            start,
+            end,
+            flags_at,
+        } => {
+            let r = start as usize..end as usize;
+            let f = flags_at as usize..flags_at as usize + r.len();
+            sweep_masked_skip_one_pairs(
+                &mut p.x[r.clone()],
+                &mut p.y[r.clone()],
+                &mut p.z[r.clone()],
+                &w[r],
+                &flags[f],
                 c,
             );
         }
@@ -413,6 +482,70 @@ fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], 
     }
 }
 
+/// As [`sweep_skip_one_pairs`], projecting only the pairs `(v, v + 2)` whose slot flag `on[v]` is not 0; the others
+/// keep their vertices bit for bit (a select, so the loop stays SIMD).
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn sweep_masked_skip_one_pairs(
+    x: &mut [f32],
+    y: &mut [f32],
+    z: &mut [f32],
+    w: &[f32],
+    on: &[f32],
+    c: Coeffs,
+) {
+    let (xs, xt) = x.as_chunks_mut::<4>();
+    let (ys, yt) = y.as_chunks_mut::<4>();
+    let (zs, zt) = z.as_chunks_mut::<4>();
+    let (ws, wt) = w.as_chunks::<4>();
+    let (fs, ft) = on.as_chunks::<4>();
+    for (
+        ((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]),
+        [fa, fb, _, _],
+    ) in xs
+        .iter_mut()
+        .zip(ys.iter_mut())
+        .zip(zs.iter_mut())
+        .zip(ws)
+        .zip(fs)
+    {
+        project_if(*fa != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
+        project_if(*fb != 0.0, xb, yb, zb, *wb, xd, yd, zd, *wd, c);
+    }
+    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc], [fa, _, _]) = (xt, yt, zt, wt, ft) {
+        project_if(*fa != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
+    }
+}
+
+/// [`project`] if `on`, else nothing: computed into copies and selected, so a SIMD lane can skip it.
+#[inline(always)]
+fn project_if(
+    on: bool,
+    xi: &mut f32,
+    yi: &mut f32,
+    zi: &mut f32,
+    wi: f32,
+    xj: &mut f32,
+    yj: &mut f32,
+    zj: &mut f32,
+    wj: f32,
+    c: Coeffs,
+) {
+    let (mut xi2, mut yi2, mut zi2, mut xj2, mut yj2, mut zj2) = (*xi, *yi, *zi, *xj, *yj, *zj);
+    project(
+        &mut xi2, &mut yi2, &mut zi2, wi, &mut xj2, &mut yj2, &mut zj2, wj, c,
+    );
+    for (dst, new) in [
+        (xi, xi2),
+        (yi, yi2),
+        (zi, zi2),
+        (xj, xj2),
+        (yj, yj2),
+        (zj, zj2),
+    ] {
+        *dst = if on { new } else { *dst };
+    }
+}
+
 /// Prediction of one coordinate (physics.md 3.8): x_prev = x, v = (v + g h) damp, x += v h, for every vertex.
 /// Kinematic vertices (w = 0) are exactly the grasped ones: their position is overwritten by the gripper right after
 /// this and their velocity is recomputed from positions at the end of the substep, so predicting them too changes
@@ -472,7 +605,7 @@ pub struct Solver {
     /// Grid size the plan was built for.
     grid: (usize, usize),
     /// Colour plan of that grid.
-    plan: Vec<Sweep>,
+    plan: ColourPlan,
     /// Inverse vertex masses in 1/kg (0 for grasped vertices).
     inv_mass: Vec<f32>,
     /// Positions in m.
@@ -499,7 +632,7 @@ impl Solver {
     fn prepare(&mut self, mesh: &ClothMesh) {
         let spec = mesh.spec();
         let grid = (spec.n_x, spec.n_y);
-        if self.grid != grid || self.plan.is_empty() {
+        if self.grid != grid || self.plan.sweeps.is_empty() {
             self.plan = colour_plan(grid.0, grid.1);
             self.grid = grid;
         }
@@ -671,10 +804,11 @@ impl Solver {
             coeffs(2.0 * dx, params.bend_compliance_m_per_n),
             coeffs(2.0 * dy, params.bend_compliance_m_per_n),
         ];
-        for sweep in &self.plan {
+        for sweep in &self.plan.sweeps {
             run_sweep(
                 &mut self.x,
                 &self.inv_mass,
+                &self.plan.pair_flags,
                 sweep.kind,
                 table[sweep.stencil.index()],
             );
@@ -782,7 +916,7 @@ mod tests {
     use crate::GridSpec;
 
     /// The vertex pairs of one sweep, in lane order.
-    fn sweep_pairs_of(kind: SweepKind) -> Vec<(u32, u32)> {
+    fn sweep_pairs_of(kind: SweepKind, flags: &[f32]) -> Vec<(u32, u32)> {
         match kind {
             SweepKind::Offset { start, off, len } => {
                 (start..start + len).map(|a| (a, a + off)).collect()
@@ -794,6 +928,15 @@ mod tests {
                 .collect(),
             SweepKind::SkipOnePairs { start, end } => (start..end)
                 .filter(|a| (a - start) % 4 < 2 && a + 2 < end)
+                .map(|a| (a, a + 2))
+                .collect(),
+            SweepKind::MaskedSkipOnePairs {
+                start,
+                end,
+                flags_at,
+            } => (start..end)
+                .filter(|a| flags[(flags_at + a - start) as usize] != 0.0)
+                .inspect(|a| assert!((a - start) % 4 < 2 && a + 2 < end, "flag on slot {a}"))
                 .map(|a| (a, a + 2))
                 .collect(),
         }
@@ -811,6 +954,9 @@ mod tests {
             (1, 5),
             (5, 1),
             (3, 9),
+            (8, 5),
+            (12, 7),
+            (4, 4),
         ] {
             let spec = GridSpec {
                 n_x: nx,
@@ -822,8 +968,9 @@ mod tests {
             let (dx, dy) = (spec.spacing_x_m(), spec.spacing_y_m());
             let rest = [dx, dy, (dx * dx + dy * dy).sqrt(), 2.0 * dx, 2.0 * dy];
             let mut planned = Vec::new();
-            for sweep in colour_plan(nx, ny) {
-                let pairs = sweep_pairs_of(sweep.kind);
+            let plan = colour_plan(nx, ny);
+            for &sweep in &plan.sweeps {
+                let pairs = sweep_pairs_of(sweep.kind, &plan.pair_flags);
                 // Independent lanes: no vertex twice in one sweep, so the SIMD loop equals sequential projection.
                 let mut seen = vec![false; mesh.n_vertices()];
                 for &(a, b) in &pairs {
@@ -856,6 +1003,41 @@ mod tests {
                 "{nx}x{ny}: plan differs from the mesh's constraints"
             );
         }
+    }
+
+    #[test]
+    fn bend_x_rows_of_a_width_divisible_by_four_merge_into_two_runs() {
+        let plan = colour_plan(40, 53);
+        let bend_x: Vec<SweepKind> = plan
+            .sweeps
+            .iter()
+            .filter(|s| s.stencil == Stencil::BendX)
+            .map(|s| s.kind)
+            .collect();
+        assert_eq!(
+            bend_x,
+            [
+                SweepKind::SkipOnePairs {
+                    start: 0,
+                    end: 40 * 53
+                },
+                SweepKind::MaskedSkipOnePairs {
+                    start: 2,
+                    end: 40 * 53,
+                    flags_at: 0
+                },
+            ]
+        );
+        // Nine real pairs of two per row, 38 of 40 slots of the first 38; the pairs (38, 40) and (39, 41) that
+        // would straddle two rows are off.
+        let on = &plan.pair_flags;
+        assert_eq!(on.len(), 40 * 53 - 2);
+        assert_eq!(on.iter().filter(|&&f| f == 1.0).count(), 18 * 53);
+        assert_eq!(
+            on.iter().filter(|&&f| f == 0.0).count(),
+            40 * 53 - 2 - 18 * 53
+        );
+        assert_eq!(on[36..38], [0.0, 0.0]);
     }
 
     #[test]
