@@ -20,17 +20,25 @@ impl Coords {
         self.z.resize(n, 0.0);
     }
 
-    pub(crate) fn load(&mut self, v: &[Vec3]) {
-        for (k, p) in v.iter().enumerate() {
-            self.x[k] = p.x;
-            self.y[k] = p.y;
-            self.z[k] = p.z;
+    /// Loads the row-major grid vertices `v` (rows of `nx`), row `j` into memory row `slot_of_row[j]`.
+    pub(crate) fn load_rows(&mut self, v: &[Vec3], nx: usize, slot_of_row: &[u32]) {
+        for (row, &slot) in v.chunks_exact(nx).zip(slot_of_row) {
+            let at = slot as usize * nx;
+            for (i, p) in row.iter().enumerate() {
+                self.x[at + i] = p.x;
+                self.y[at + i] = p.y;
+                self.z[at + i] = p.z;
+            }
         }
     }
 
-    pub(crate) fn store(&self, v: &mut [Vec3]) {
-        for (k, p) in v.iter_mut().enumerate() {
-            *p = Vec3::new(self.x[k], self.y[k], self.z[k]);
+    /// The inverse of [`Coords::load_rows`].
+    pub(crate) fn store_rows(&self, v: &mut [Vec3], nx: usize, slot_of_row: &[u32]) {
+        for (row, &slot) in v.chunks_exact_mut(nx).zip(slot_of_row) {
+            let at = slot as usize * nx;
+            for (i, p) in row.iter_mut().enumerate() {
+                *p = Vec3::new(self.x[at + i], self.y[at + i], self.z[at + i]);
+            }
         }
     }
 

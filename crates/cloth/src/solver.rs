@@ -18,12 +18,20 @@
 //! constraints of one colour are independent and one Gauss-Seidel pass over a colour equals a Jacobi pass over it;
 //! the compiler then turns each colour into SIMD loops, compiled three times by `multiversion` (AVX-512, AVX2 and
 //! the x86-64 baseline SSE2; no per-machine build flags) and dispatched once to the widest the machine has
-//! ([`simd_target`]). Runs of one colour that are contiguous are merged into one loop ([`push_merged`]):
+//! ([`simd_target`]). Short loops cost more per constraint than long ones (loop set-up and remainder lanes: a 39-lane
+//! shear row cost about 1.1 ns per constraint, a 1,060-lane run 0.7 ns), so the plan makes every colour as few long
+//! runs as it can:
+//! - the rows are stored in the order `j mod 4` = 0, 2, 1, 3 ([`row_slots`]), so that the rows a y or shear colour
+//!   pairs are two groups of rows in step: each such colour is one or two runs `a[k]`-`a[k + off]` of about 500
+//!   lanes ([`push_runs`]), instead of one run per row; lanes that bridge the end of a row (shear) are masked off;
+//! - runs of one colour that are contiguous are merged into one loop ([`push_merged`]), and the bend-x rows of the
+//!   second colour, when the width is a multiple of 4, into one masked run ([`SweepKind::MaskedSkipOnePairs`]).
+//!
+//! The colours, in solver order:
 //! - stretch x `(i, j)-(i+1, j)`: even i, odd i (adjacent pairs of one row, de-interleaved by the compiler);
-//! - stretch y `(i, j)-(i, j+1)`: even j, odd j (two contiguous rows);
+//! - stretch y `(i, j)-(i, j+1)`: even j, odd j;
 //! - shear `(i, j)-(i+1, j+1)` for even j, odd j, then `(i+1, j)-(i, j+1)` for even j, odd j;
-//! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3} (when the width is a multiple of 4, the rows of
-//!   the second colour are one masked run; [`SweepKind::MaskedSkipOnePairs`]);
+//! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3};
 //! - bend y `(i, j)-(i, j+2)`: `j mod 4` in {0, 1}, then in {2, 3}.
 //!
 //! Every constraint is projected exactly once per substep with its family's compliance, as in the sequential order
@@ -130,18 +138,41 @@ enum SweepKind {
     Pairs { start: u32, end: u32 },
     /// Skip-one pairs `(c, c + 2)`, `(c + 1, c + 3)` for `c = start + 4k` within `start..end`.
     SkipOnePairs { start: u32, end: u32 },
-    /// The skip-one pairs of several rows merged into one run: as `SkipOnePairs`, but only the pairs `(v, v + 2)`
-    /// whose flag `ColourPlan::pair_flags[flags_at + v - start]` is set (the pairs straddling two rows are not).
+    /// As `Offset`, but only the lanes `k` whose flag `ColourPlan::pair_flags[flags_at + k]` is set (a run over
+    /// several rows that bridges lanes of no constraint).
+    MaskedOffset {
+        start: u32,
+        off: u32,
+        len: u32,
+        flags_at: u32,
+    },
+    /// The skip-one pairs of several rows merged into one run: as `SkipOnePairs`, but only the groups of four
+    /// `c = start + 4k` whose flag `ColourPlan::pair_flags[flags_at + k]` is set (the groups straddling two rows are
+    /// not).
     MaskedSkipOnePairs { start: u32, end: u32, flags_at: u32 },
 }
 
-/// The sweeps of one Gauss-Seidel pass, in solver order, and the lane flags of the masked sweeps.
+/// The sweeps of one Gauss-Seidel pass, in solver order, the lane flags of the masked sweeps, and the memory layout
+/// of the rows they address.
 #[derive(Clone, Debug, Default, PartialEq)]
 struct ColourPlan {
+    /// Vertices per row.
+    nx: u32,
+    /// Memory slot of each grid row ([`row_slots`]): vertex (i, j) is at `slot_of_row[j] * nx + i`.
+    slot_of_row: Vec<u32>,
     sweeps: Vec<Sweep>,
-    /// One flag per vertex slot of every `MaskedSkipOnePairs` run, 1 if the pair starting at that slot is projected,
-    /// else 0 (`f32`, so the SIMD select needs no conversion).
+    /// One flag per lane of every `MaskedOffset` run and per group of four of every `MaskedSkipOnePairs` run, 1 if
+    /// its constraints are projected, else 0 (`f32`, so the SIMD select needs no conversion).
     pair_flags: Vec<f32>,
+}
+
+impl ColourPlan {
+    /// Memory index of grid vertex `v` (row-major `v = j n_x + i`).
+    #[inline]
+    fn slot(&self, v: usize) -> usize {
+        let nx = self.nx as usize;
+        self.slot_of_row[v / nx] as usize * nx + v % nx
+    }
 }
 
 /// One run of constraints of one stencil that share no vertex.
@@ -160,58 +191,92 @@ struct Coeffs {
     alpha_tilde: f32,
 }
 
-/// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc). Within a colour no two
-/// constraints share a vertex; colours follow each other, so the plan is one Gauss-Seidel pass.
+/// Memory slot of every grid row in the solver's arrays: the rows with `j mod 4 = 0` first, then `2`, `1` and `3`,
+/// each group in increasing `j`. Rows stay contiguous (the x stencils are unchanged), and every colour of the y and
+/// shear stencils pairs rows of two groups in step, so it is one or two long runs instead of one short run per row
+/// (e.g. stretch y, even j: rows 4m with 4m + 1, and 4m + 2 with 4m + 3).
+fn row_slots(ny: usize) -> Vec<u32> {
+    let mut slot = vec![0u32; ny];
+    let mut next = 0u32;
+    for class in [0, 2, 1, 3] {
+        for j in (class..ny).step_by(4) {
+            slot[j] = next;
+            next += 1;
+        }
+    }
+    slot
+}
+
+/// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc), in the memory layout of
+/// [`row_slots`]. Within a colour no two constraints share a vertex; colours follow each other, so the plan is one
+/// Gauss-Seidel pass.
 fn colour_plan(nx: usize, ny: usize) -> ColourPlan {
-    let mut plan = ColourPlan::default();
-    let row = |j: usize| (j * nx) as u32;
+    let slot_of_row = row_slots(ny);
+    let mut plan = ColourPlan {
+        nx: nx as u32,
+        slot_of_row: slot_of_row.clone(),
+        ..ColourPlan::default()
+    };
+    // Memory index of vertex (i, j).
+    let at = |i: usize, j: usize| slot_of_row[j] * nx as u32 + i as u32;
+    // Start of memory row s (x stencils: every row takes part, so they run in memory order).
+    let row = |s: usize| (s * nx) as u32;
     // Colours are numbered in plan order; only sweeps of one colour may be merged.
     let mut colour = 0u32;
     let mut last_colour = u32::MAX;
-    let mut push = |stencil, colour: u32, kind| {
-        push_merged(&mut plan, colour == last_colour, Sweep { stencil, kind });
+    let mut push = |plan: &mut ColourPlan, stencil, colour: u32, kind| {
+        push_merged(plan, colour == last_colour, Sweep { stencil, kind });
         last_colour = colour;
     };
     if nx >= 2 {
         // Stretch x, even i then odd i, one row at a time so that pairs never straddle two rows.
         for first in 0..2 {
             colour += 1;
-            for j in 0..ny {
+            for s in 0..ny {
                 let kind = SweepKind::Pairs {
-                    start: row(j) + first,
-                    end: row(j + 1),
+                    start: row(s) + first,
+                    end: row(s + 1),
                 };
-                push(Stencil::StretchX, colour, kind);
+                push(&mut plan, Stencil::StretchX, colour, kind);
             }
         }
     }
+    // The y and shear stencils: vertex (i, j) with (i + di, j + dj) for the rows j of one colour.
+    let y_colour = |plan: &mut ColourPlan, stencil, di: isize, dj: usize, rows: Vec<usize>| {
+        let mut pairs = Vec::new();
+        for j in rows {
+            for i in 0..nx {
+                let i2 = i as isize + di;
+                if (0..nx as isize).contains(&i2) {
+                    pairs.push((at(i, j), at(i2 as usize, j + dj)));
+                }
+            }
+        }
+        push_runs(plan, stencil, pairs);
+    };
     if ny >= 2 {
         // Stretch y, rows j and j + 1 for even j, then odd j.
         for first in 0..2 {
-            colour += 1;
-            for j in (first..ny - 1).step_by(2) {
-                let kind = SweepKind::Offset {
-                    start: row(j),
-                    off: nx as u32,
-                    len: nx as u32,
-                };
-                push(Stencil::StretchY, colour, kind);
-            }
+            y_colour(
+                &mut plan,
+                Stencil::StretchY,
+                0,
+                1,
+                (first..ny - 1).step_by(2).collect(),
+            );
         }
     }
     if nx >= 2 && ny >= 2 {
         // Shear (i, j)-(i+1, j+1) for even j, odd j; then (i+1, j)-(i, j+1) for even j, odd j.
-        for (base, off) in [(0, nx + 1), (1, nx - 1)] {
+        for di in [1, -1] {
             for first in 0..2 {
-                colour += 1;
-                for j in (first..ny - 1).step_by(2) {
-                    let kind = SweepKind::Offset {
-                        start: row(j) + base,
-                        off: off as u32,
-                        len: (nx - 1) as u32,
-                    };
-                    push(Stencil::Shear, colour, kind);
-                }
+                y_colour(
+                    &mut plan,
+                    Stencil::Shear,
+                    di,
+                    1,
+                    (first..ny - 1).step_by(2).collect(),
+                );
             }
         }
     }
@@ -219,30 +284,73 @@ fn colour_plan(nx: usize, ny: usize) -> ColourPlan {
         // Bend x: i mod 4 in {0, 1}, then in {2, 3}.
         for first in [0, 2] {
             colour += 1;
-            for j in 0..ny {
+            for s in 0..ny {
                 let kind = SweepKind::SkipOnePairs {
-                    start: row(j) + first,
-                    end: row(j + 1),
+                    start: row(s) + first,
+                    end: row(s + 1),
                 };
-                push(Stencil::BendX, colour, kind);
+                push(&mut plan, Stencil::BendX, colour, kind);
             }
         }
     }
     if ny >= 3 {
         // Bend y: j mod 4 in {0, 1}, then in {2, 3}.
         for first in [0, 2] {
-            colour += 1;
-            for j in (0..ny - 2).filter(|j| j % 4 / 2 == first / 2) {
-                let kind = SweepKind::Offset {
-                    start: row(j),
-                    off: 2 * nx as u32,
-                    len: nx as u32,
-                };
-                push(Stencil::BendY, colour, kind);
-            }
+            let rows = (0..ny - 2).filter(|j| j % 4 / 2 == first / 2).collect();
+            y_colour(&mut plan, Stencil::BendY, 0, 2, rows);
         }
     }
     plan
+}
+
+/// Longest gap in lanes that a run of [`push_runs`] bridges with masked lanes (the shear rows leave one).
+const MAX_RUN_GAP: u32 = 4;
+
+/// Appends one colour given as memory index pairs (no index twice) as few long runs: the pairs are grouped by the
+/// distance between their ends, and within a group consecutive pairs form one run `a[k]`-`a[k + off]` as long as
+/// the run stays disjoint from its partner range (`len <= off`) and gaps are short; lanes in a gap are masked off.
+/// Ends are swapped so that `a` is the lower index: [`project`] is symmetric in its two ends bit for bit
+/// (`x_j - x_i = -(x_i - x_j)` exactly in IEEE arithmetic, and every other operation is mirrored).
+fn push_runs(plan: &mut ColourPlan, stencil: Stencil, pairs: Vec<(u32, u32)>) {
+    let mut by_off: Vec<(u32, u32)> = pairs
+        .into_iter()
+        .map(|(a, b)| if a < b { (b - a, a) } else { (a - b, b) })
+        .collect();
+    by_off.sort_unstable();
+    let mut k = 0;
+    while k < by_off.len() {
+        let (off, start) = by_off[k];
+        let mut end = start + 1;
+        let mut lanes = vec![start];
+        k += 1;
+        while k < by_off.len() {
+            let (o, a) = by_off[k];
+            if o != off || a - start >= off || a - end > MAX_RUN_GAP {
+                break;
+            }
+            lanes.push(a);
+            end = a + 1;
+            k += 1;
+        }
+        let len = end - start;
+        let kind = if lanes.len() as u32 == len {
+            SweepKind::Offset { start, off, len }
+        } else {
+            let flags_at = plan.pair_flags.len() as u32;
+            plan.pair_flags
+                .resize(plan.pair_flags.len() + len as usize, 0.0);
+            for a in lanes {
+                plan.pair_flags[(flags_at + a - start) as usize] = 1.0;
+            }
+            SweepKind::MaskedOffset {
+                start,
+                off,
+                len,
+                flags_at,
+            }
+        };
+        plan.sweeps.push(Sweep { stencil, kind });
+    }
 }
 
 /// Appends `sweep` to `plan`, or, if it belongs to the same colour as the last sweep and continues it without
@@ -271,14 +379,15 @@ fn push_merged(plan: &mut ColourPlan, same_colour: bool, sweep: Sweep) {
             ) if s2 == end && (end - start) % 4 == 0 => {
                 Some(SweepKind::SkipOnePairs { start, end: e2 })
             }
-            // Aligned groups with a gap (or a partial last group) between the runs: flag the real pairs.
+            // Aligned groups with a gap (or a partial last group) between the runs: flag the real groups. A run
+            // ending in a group of three (whose first pair is real, its second not) is not merged.
             (
                 SweepKind::SkipOnePairs { start, end },
                 SweepKind::SkipOnePairs { start: s2, end: e2 },
-            ) if s2 >= end && (s2 - start) % 4 == 0 => {
+            ) if s2 >= end && (s2 - start) % 4 == 0 && (end - start) % 4 != 3 => {
                 let flags_at = flags.len() as u32;
-                push_skip_one_flags(flags, start, end, s2);
-                push_skip_one_flags(flags, s2, e2, e2);
+                push_group_flags(flags, start, end, s2);
+                push_group_flags(flags, s2, e2, s2 + (e2 - s2) / 4 * 4);
                 Some(SweepKind::MaskedSkipOnePairs {
                     start,
                     end: e2,
@@ -292,10 +401,14 @@ fn push_merged(plan: &mut ColourPlan, same_colour: bool, sweep: Sweep) {
                     flags_at,
                 },
                 SweepKind::SkipOnePairs { start: s2, end: e2 },
-            ) if s2 >= end && (s2 - start) % 4 == 0 => {
-                debug_assert_eq!(flags.len(), (flags_at + end - start) as usize);
-                flags.extend(std::iter::repeat_n(0.0, (s2 - end) as usize));
-                push_skip_one_flags(flags, s2, e2, e2);
+            ) if s2 >= end && (s2 - start) % 4 == 0 && (end - start) % 4 != 3 => {
+                // The last run's partial group and the gap's groups hold no real pair.
+                debug_assert_eq!(flags.len() as u32, flags_at + (end - start) / 4);
+                flags.extend(std::iter::repeat_n(
+                    0.0,
+                    ((s2 - start) / 4 - (end - start) / 4) as usize,
+                ));
+                push_group_flags(flags, s2, e2, s2 + (e2 - s2) / 4 * 4);
                 Some(SweepKind::MaskedSkipOnePairs {
                     start,
                     end: e2,
@@ -325,10 +438,14 @@ fn push_merged(plan: &mut ColourPlan, same_colour: bool, sweep: Sweep) {
     plan.sweeps.push(sweep);
 }
 
-/// Flags of the slots `start..pad_to` of a skip-one run over `start..end` (`pad_to >= end`): slot `v` holds the pair
-/// `(v, v + 2)` when it is the first or second slot of its group of four and `v + 2` is inside the run.
-fn push_skip_one_flags(flags: &mut Vec<f32>, start: u32, end: u32, pad_to: u32) {
-    flags.extend((start..pad_to).map(|v| f32::from(u8::from((v - start) % 4 < 2 && v + 2 < end))));
+/// Flags of the groups of four `c = start + 4k < pad_to` of a skip-one run over `start..end` (`pad_to - start` a
+/// multiple of 4): 1 when the group lies inside the run (both its pairs `(c, c + 2)`, `(c + 1, c + 3)` are real).
+fn push_group_flags(flags: &mut Vec<f32>, start: u32, end: u32, pad_to: u32) {
+    flags.extend(
+        (start..pad_to)
+            .step_by(4)
+            .map(|c| f32::from(u8::from(c + 3 < end))),
+    );
 }
 
 /// Projects one distance constraint C = |x_i - x_j| - l0 from lambda = 0 (Macklin et al. 2016 eq. 18):
@@ -386,6 +503,21 @@ fn run_sweep(p: &mut Coords, w: &[f32], flags: &[f32], kind: SweepKind, c: Coeff
             let wb = &w[start + off..start + off + len];
             sweep_runs(xa, ya, za, wa, xb, yb, zb, wb, c);
         }
+        SweepKind::MaskedOffset {
+            start,
+            off,
+            len,
+            flags_at,
+        } => {
+            let (start, off, len) = (start as usize, off as usize, len as usize);
+            let (xa, xb) = split_runs(&mut p.x, start, off, len);
+            let (ya, yb) = split_runs(&mut p.y, start, off, len);
+            let (za, zb) = split_runs(&mut p.z, start, off, len);
+            let wa = &w[start..start + len];
+            let wb = &w[start + off..start + off + len];
+            let on = &flags[flags_at as usize..flags_at as usize + len];
+            sweep_masked_runs(xa, ya, za, wa, xb, yb, zb, wb, on, c);
+        }
         SweepKind::Pairs { start, end } => {
             let r = start as usize..end as usize;
             sweep_pairs(
@@ -412,7 +544,7 @@ fn run_sweep(p: &mut Coords, w: &[f32], flags: &[f32], kind: SweepKind, c: Coeff
             flags_at,
         } => {
             let r = start as usize..end as usize;
-            let f = flags_at as usize..flags_at as usize + r.len();
+            let f = flags_at as usize..flags_at as usize + r.len() / 4;
             sweep_masked_skip_one_pairs(
                 &mut p.x[r.clone()],
                 &mut p.y[r.clone()],
@@ -445,6 +577,40 @@ fn sweep_runs(
     for k in 0..len {
         project(
             &mut xa[k], &mut ya[k], &mut za[k], wa[k], &mut xb[k], &mut yb[k], &mut zb[k], wb[k], c,
+        );
+    }
+}
+
+/// As [`sweep_runs`], projecting only the lanes whose flag `on[k]` is not 0; the others keep their vertices bit for
+/// bit.
+#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn sweep_masked_runs(
+    xa: &mut [f32],
+    ya: &mut [f32],
+    za: &mut [f32],
+    wa: &[f32],
+    xb: &mut [f32],
+    yb: &mut [f32],
+    zb: &mut [f32],
+    wb: &[f32],
+    on: &[f32],
+    c: Coeffs,
+) {
+    let len = xa.len();
+    let (ya, za, wa, on) = (&mut ya[..len], &mut za[..len], &wa[..len], &on[..len]);
+    let (xb, yb, zb, wb) = (&mut xb[..len], &mut yb[..len], &mut zb[..len], &wb[..len]);
+    for k in 0..len {
+        project_if(
+            on[k] != 0.0,
+            &mut xa[k],
+            &mut ya[k],
+            &mut za[k],
+            wa[k],
+            &mut xb[k],
+            &mut yb[k],
+            &mut zb[k],
+            wb[k],
+            c,
         );
     }
 }
@@ -482,7 +648,7 @@ fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], 
     }
 }
 
-/// As [`sweep_skip_one_pairs`], projecting only the pairs `(v, v + 2)` whose slot flag `on[v]` is not 0; the others
+/// As [`sweep_skip_one_pairs`], projecting only the groups of four `k` whose flag `on[k]` is not 0; the others
 /// keep their vertices bit for bit (a select, so the loop stays SIMD).
 #[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sweep_masked_skip_one_pairs(
@@ -497,22 +663,19 @@ fn sweep_masked_skip_one_pairs(
     let (ys, yt) = y.as_chunks_mut::<4>();
     let (zs, zt) = z.as_chunks_mut::<4>();
     let (ws, wt) = w.as_chunks::<4>();
-    let (fs, ft) = on.as_chunks::<4>();
-    for (
-        ((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]),
-        [fa, fb, _, _],
-    ) in xs
+    for (((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]), &f) in xs
         .iter_mut()
         .zip(ys.iter_mut())
         .zip(zs.iter_mut())
         .zip(ws)
-        .zip(fs)
+        .zip(on)
     {
-        project_if(*fa != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
-        project_if(*fb != 0.0, xb, yb, zb, *wb, xd, yd, zd, *wd, c);
+        project_if(f != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
+        project_if(f != 0.0, xb, yb, zb, *wb, xd, yd, zd, *wd, c);
     }
-    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc], [fa, _, _]) = (xt, yt, zt, wt, ft) {
-        project_if(*fa != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
+    // A tail of three vertices (c, c + 1, c + 2) of the last run still holds the constraint (c, c + 2).
+    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc]) = (xt, yt, zt, wt) {
+        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
     }
 }
 
@@ -606,7 +769,8 @@ pub struct Solver {
     grid: (usize, usize),
     /// Colour plan of that grid.
     plan: ColourPlan,
-    /// Inverse vertex masses in 1/kg (0 for grasped vertices).
+    /// Inverse vertex masses in 1/kg (0 for grasped vertices). This and the coordinate arrays below hold the
+    /// vertices in the plan's memory layout ([`row_slots`]).
     inv_mass: Vec<f32>,
     /// Positions in m.
     x: Coords,
@@ -689,11 +853,19 @@ impl Solver {
                     (a as usize) < n,
                     "attached vertex {a} out of range ({n} vertices)"
                 );
-                self.inv_mass[a as usize] = 0.0;
+                self.inv_mass[self.plan.slot(a as usize)] = 0.0;
             }
         }
-        self.x.load(&state.positions);
-        self.v.load(&state.velocities);
+        self.x.load_rows(
+            &state.positions,
+            self.plan.nx as usize,
+            &self.plan.slot_of_row,
+        );
+        self.v.load_rows(
+            &state.velocities,
+            self.plan.nx as usize,
+            &self.plan.slot_of_row,
+        );
 
         let h = dt_s / substeps as f32;
         let start_centre = gripper.as_ref().map(|(g, _)| g.centre);
@@ -728,8 +900,16 @@ impl Solver {
                 }
             }
         }
-        self.x.store(&mut state.positions);
-        self.v.store(&mut state.velocities);
+        self.x.store_rows(
+            &mut state.positions,
+            self.plan.nx as usize,
+            &self.plan.slot_of_row,
+        );
+        self.v.store_rows(
+            &mut state.velocities,
+            self.plan.nx as usize,
+            &self.plan.slot_of_row,
+        );
         result.map(|()| stats)
     }
 
@@ -748,7 +928,7 @@ impl Solver {
         // 2. Grasped vertices follow the gripper rigidly.
         if let Some((_, g)) = sphere {
             for (&a, &off) in g.attached.iter().zip(&g.offsets) {
-                self.x.set(a as usize, g.centre + off);
+                self.x.set(self.plan.slot(a as usize), g.centre + off);
             }
         }
         self.project_constraints(mesh, params, h);
@@ -865,7 +1045,8 @@ impl Solver {
         let mut max2 = 0.0f32;
         let mut fastest = 0u32;
         for i in 0..self.inv_mass.len() {
-            let (x, v) = (self.x.get(i), self.v.get(i));
+            let m = self.plan.slot(i);
+            let (x, v) = (self.x.get(m), self.v.get(m));
             if !(x.is_finite() && v.is_finite()) {
                 return Divergence {
                     substep: k,
@@ -921,6 +1102,15 @@ mod tests {
             SweepKind::Offset { start, off, len } => {
                 (start..start + len).map(|a| (a, a + off)).collect()
             }
+            SweepKind::MaskedOffset {
+                start,
+                off,
+                len,
+                flags_at,
+            } => (start..start + len)
+                .filter(|a| flags[(flags_at + a - start) as usize] != 0.0)
+                .map(|a| (a, a + off))
+                .collect(),
             SweepKind::Pairs { start, end } => (start..end)
                 .step_by(2)
                 .filter(|a| a + 1 < end)
@@ -935,8 +1125,12 @@ mod tests {
                 end,
                 flags_at,
             } => (start..end)
-                .filter(|a| flags[(flags_at + a - start) as usize] != 0.0)
-                .inspect(|a| assert!((a - start) % 4 < 2 && a + 2 < end, "flag on slot {a}"))
+                .filter(|a| (a - start) % 4 < 2 && a + 2 < end)
+                .filter(|a| {
+                    let group = (a - start) / 4;
+                    // The tail of three (no flag) holds one pair.
+                    group >= (end - start) / 4 || flags[(flags_at + group) as usize] != 0.0
+                })
                 .map(|a| (a, a + 2))
                 .collect(),
         }
@@ -969,8 +1163,25 @@ mod tests {
             let rest = [dx, dy, (dx * dx + dy * dy).sqrt(), 2.0 * dx, 2.0 * dy];
             let mut planned = Vec::new();
             let plan = colour_plan(nx, ny);
+            // Grid vertex of every memory index.
+            let mut vertex_at = vec![u32::MAX; mesh.n_vertices()];
+            for v in 0..mesh.n_vertices() {
+                vertex_at[plan.slot(v)] = v as u32;
+            }
+            assert!(
+                !vertex_at.contains(&u32::MAX),
+                "{nx}x{ny}: layout is not a permutation"
+            );
             for &sweep in &plan.sweeps {
-                let pairs = sweep_pairs_of(sweep.kind, &plan.pair_flags);
+                let pairs: Vec<(u32, u32)> = sweep_pairs_of(sweep.kind, &plan.pair_flags)
+                    .into_iter()
+                    .map(|(a, b)| (vertex_at[a as usize], vertex_at[b as usize]))
+                    .collect();
+                if let SweepKind::Offset { off, len, .. }
+                | SweepKind::MaskedOffset { off, len, .. } = sweep.kind
+                {
+                    assert!(off >= len, "{nx}x{ny}: overlapping runs in {sweep:?}");
+                }
                 // Independent lanes: no vertex twice in one sweep, so the SIMD loop equals sequential projection.
                 let mut seen = vec![false; mesh.n_vertices()];
                 for &(a, b) in &pairs {
@@ -1008,6 +1219,17 @@ mod tests {
     #[test]
     fn bend_x_rows_of_a_width_divisible_by_four_merge_into_two_runs() {
         let plan = colour_plan(40, 53);
+        let flags_at = match plan.sweeps.iter().find(|s| s.stencil == Stencil::BendX) {
+            Some(_) => plan
+                .sweeps
+                .iter()
+                .find_map(|s| match s.kind {
+                    SweepKind::MaskedSkipOnePairs { flags_at, .. } => Some(flags_at),
+                    _ => None,
+                })
+                .expect("a masked bend-x run"),
+            None => unreachable!("40 x 53 has bend-x constraints"),
+        };
         let bend_x: Vec<SweepKind> = plan
             .sweeps
             .iter()
@@ -1024,20 +1246,16 @@ mod tests {
                 SweepKind::MaskedSkipOnePairs {
                     start: 2,
                     end: 40 * 53,
-                    flags_at: 0
+                    flags_at
                 },
             ]
         );
-        // Nine real pairs of two per row, 38 of 40 slots of the first 38; the pairs (38, 40) and (39, 41) that
-        // would straddle two rows are off.
-        let on = &plan.pair_flags;
-        assert_eq!(on.len(), 40 * 53 - 2);
-        assert_eq!(on.iter().filter(|&&f| f == 1.0).count(), 18 * 53);
-        assert_eq!(
-            on.iter().filter(|&&f| f == 0.0).count(),
-            40 * 53 - 2 - 18 * 53
-        );
-        assert_eq!(on[36..38], [0.0, 0.0]);
+        // Nine real groups of two pairs per row; the group (38, 40), (39, 41) that would straddle two rows is
+        // off, and the last row's two leftover slots are no group.
+        let on = &plan.pair_flags[flags_at as usize..flags_at as usize + (40 * 53 - 2) / 4];
+        assert_eq!(on.iter().filter(|&&f| f == 1.0).count(), 9 * 53);
+        assert_eq!(on.iter().filter(|&&f| f == 0.0).count(), 52);
+        assert_eq!(on[8..11], [1.0, 0.0, 1.0]);
     }
 
     #[test]
