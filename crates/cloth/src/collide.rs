@@ -874,6 +874,68 @@ pub(crate) fn resolve_box_soa(
     let n = w.len();
     let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
     let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+    // The entry parameters t only decide between faces when a vertex inside the box started outside the slabs of
+    // two or three axes (it came in over an edge or a corner); otherwise the one such axis, or the nearest face, is
+    // taken whatever t is, and the three divisions per vertex can be left out.
+    let mut several = false;
+    for i in 0..n {
+        let (pc, pp) = ([px[i], py[i], pz[i]], [qx[i], qy[i], qz[i]]);
+        let inside = (w[i] > 0.0)
+            & (pc[0] > lo[0])
+            & (pc[1] > lo[1])
+            & (pc[2] > lo[2])
+            & (pc[0] < hi[0])
+            & (pc[1] < hi[1])
+            & (pc[2] < hi[2]);
+        let outside = |k: usize| u32::from((pp[k] <= lo[k]) | (pp[k] >= hi[k]));
+        several |= inside & (outside(0) + outside(1) + outside(2) >= 2);
+    }
+    let block = BoxBlock {
+        p: [px, py, pz],
+        q: [qx, qy, qz],
+        w,
+        lo,
+        hi,
+        mu,
+    };
+    if several {
+        box_lanes::<true>(&block, ox, oy, oz)
+    } else {
+        box_lanes::<false>(&block, ox, oy, oz)
+    }
+}
+
+/// The inputs of [`box_lanes`]: positions, start-of-substep positions and inverse masses of a block, the inflated
+/// box and the friction coefficient.
+struct BoxBlock<'a> {
+    p: [&'a [f32]; 3],
+    q: [&'a [f32]; 3],
+    w: &'a [f32],
+    lo: [f32; 3],
+    hi: [f32; 3],
+    mu: f32,
+}
+
+/// The lanes of [`resolve_box_soa`]; `ENTRY_T` = false computes every entry parameter as 0 (valid when no vertex
+/// inside the box started outside two slabs, see there).
+#[inline(always)]
+fn box_lanes<const ENTRY_T: bool>(
+    b: &BoxBlock,
+    ox: &mut [f32],
+    oy: &mut [f32],
+    oz: &mut [f32],
+) -> u32 {
+    let BoxBlock {
+        p: [px, py, pz],
+        q: [qx, qy, qz],
+        w,
+        lo,
+        hi,
+        mu,
+    } = *b;
+    let n = w.len();
+    let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
+    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
     let (ox, oy, oz) = (&mut ox[..n], &mut oy[..n], &mut oz[..n]);
     let mut contacts = 0u32;
     for i in 0..n {
@@ -898,7 +960,9 @@ pub(crate) fn resolve_box_soa(
         for k in 0..3 {
             let below = pp[k] <= lo[k];
             let above = pp[k] >= hi[k];
-            let t = if below {
+            let t = if !ENTRY_T {
+                0.0
+            } else if below {
                 (lo[k] - pp[k]) / (pc[k] - pp[k])
             } else {
                 (pp[k] - hi[k]) / (pp[k] - pc[k])
@@ -1561,5 +1625,76 @@ mod tests {
                 "vertex {i}"
             );
         }
+    }
+
+    #[test]
+    fn box_pass_matches_the_scalar_projection_for_edge_and_corner_entries() {
+        // Block 0: every vertex enters through one face (the entry parameters are never compared); block 1: one
+        // vertex enters over an edge and one over a corner (they are); block 2: no vertex is inside.
+        let world = CollisionWorld::new(vec![], vec![mattress()], None);
+        let b = mattress();
+        let n = 3 * BLOCK;
+        let (mut x, mut prev) = (Coords::default(), Coords::default());
+        x.resize(n);
+        prev.resize(n);
+        let w = vec![20.0f32; n];
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for i in 0..n {
+            let inside = Vec3::new(
+                rng.random_range(b.min.x + 0.01..b.max.x - 0.01),
+                rng.random_range(b.min.y + 0.01..b.max.y - 0.01),
+                b.max.z - rng.random_range(0.0..0.004),
+            );
+            let (p, q) = match (i / BLOCK, i % BLOCK) {
+                (1, 3) => {
+                    // Over the top-right edge: from above and beside the mattress.
+                    let p = Vec3::new(b.max.x - 0.002, inside.y, b.max.z - 0.001);
+                    (p, p + Vec3::new(0.02, 0.0, 0.015))
+                }
+                (1, 7) => {
+                    // Over the top corner.
+                    let p = Vec3::new(b.max.x - 0.001, b.max.y - 0.002, b.max.z - 0.003);
+                    (p, p + Vec3::new(0.01, 0.02, 0.01))
+                }
+                (2, _) => (inside + Vec3::Z, inside + Vec3::new(0.0, 0.0, 1.01)),
+                _ => (
+                    inside,
+                    inside + Vec3::new(0.0, 0.0, rng.random_range(0.007..0.02)),
+                ),
+            };
+            x.set(i, p);
+            prev.set(i, q);
+        }
+        let (margin, mu) = (0.006, 0.5);
+        let mut expected = x.clone();
+        for i in 0..n {
+            let mut p = expected.get(i);
+            world.resolve_static(&mut p, prev.get(i), margin, mu);
+            expected.set(i, p);
+        }
+        let mut spare = Coords::default();
+        spare.resize(n);
+        let contacts = world.resolve_all(
+            &mut x,
+            &mut spare,
+            &mut CapsuleScratch::default(),
+            &prev,
+            &w,
+            margin,
+            mu,
+            None,
+        );
+        assert_eq!(contacts as usize, 2 * BLOCK);
+        for i in 0..n {
+            assert_eq!(
+                x.get(i).to_array().map(f32::to_bits),
+                expected.get(i).to_array().map(f32::to_bits),
+                "vertex {i}"
+            );
+        }
+        // The corner vertex left through the face it crossed last, y (entry parameters x 0.3, y 0.6, z 0.1); without
+        // the parameters the first axis, x, would have been taken.
+        assert!(x.get(BLOCK + 7).y > b.max.y);
+        assert!(x.get(BLOCK + 7).x < b.max.x + margin);
     }
 }
