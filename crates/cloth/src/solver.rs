@@ -725,38 +725,54 @@ fn predict_axis(x: &mut [f32], x_prev: &mut [f32], v: &mut [f32], g_h: f32, damp
     }
 }
 
-/// Velocity of one coordinate from positions: v = (x - x_prev) / h, computed as (x - x_prev) * (1 / h).
+/// 5. Velocities from positions, v = (x - x_prev) / h computed as (x - x_prev) * (1 / h), and in the same pass the
+/// largest |v|^2 over all vertices and whether any |v|^2 is not finite (a non-finite position or velocity always
+/// gives one). Independent lanes for the maximum; max is exact, so the split does not change the result.
 #[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn velocity_axis(v: &mut [f32], x: &[f32], x_prev: &[f32], inv_h: f32) {
-    let n = v.len();
-    let (x, x_prev) = (&x[..n], &x_prev[..n]);
-    for i in 0..n {
-        v[i] = (x[i] - x_prev[i]) * inv_h;
-    }
-}
-
-/// Largest |v|^2 over all vertices, and whether any |v|^2 is not finite (a non-finite position or velocity always
-/// gives one). Eight independent lanes; max is exact, so the split does not change the result.
-#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn max_speed2(vx: &[f32], vy: &[f32], vz: &[f32]) -> (f32, bool) {
-    const LANES: usize = 8;
+fn velocities_and_max_speed2(
+    v: &mut Coords,
+    x: &Coords,
+    x_prev: &Coords,
+    inv_h: f32,
+) -> (f32, bool) {
+    const LANES: usize = 16;
+    let n = v.x.len();
     let mut lane_max = [0.0f32; LANES];
     let mut lane_bad = [0.0f32; LANES];
-    let (cx, tx) = vx.as_chunks::<LANES>();
-    let (cy, ty) = vy.as_chunks::<LANES>();
-    let (cz, tz) = vz.as_chunks::<LANES>();
-    for ((a, b), c) in cx.iter().zip(cy).zip(cz) {
+    // One lane: the velocity, then its running maximum of |v|^2 (glam's summation order) and non-finite flag.
+    let lane = |p: [f32; 3], q: [f32; 3], max2: &mut f32, bad: &mut f32| {
+        let u = [
+            (p[0] - q[0]) * inv_h,
+            (p[1] - q[1]) * inv_h,
+            (p[2] - q[2]) * inv_h,
+        ];
+        let s2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        *max2 = if s2 > *max2 { s2 } else { *max2 };
+        *bad = if s2 < f32::INFINITY { *bad } else { 1.0 };
+        u
+    };
+    let (vx, _) = v.x[..n].as_chunks_mut::<LANES>();
+    let (vy, _) = v.y[..n].as_chunks_mut::<LANES>();
+    let (vz, _) = v.z[..n].as_chunks_mut::<LANES>();
+    let (px, _) = x.x[..n].as_chunks::<LANES>();
+    let (py, _) = x.y[..n].as_chunks::<LANES>();
+    let (pz, _) = x.z[..n].as_chunks::<LANES>();
+    let (qx, _) = x_prev.x[..n].as_chunks::<LANES>();
+    let (qy, _) = x_prev.y[..n].as_chunks::<LANES>();
+    let (qz, _) = x_prev.z[..n].as_chunks::<LANES>();
+    let chunks = vx.iter_mut().zip(vy.iter_mut()).zip(vz.iter_mut());
+    let positions = px.iter().zip(py).zip(pz).zip(qx.iter().zip(qy).zip(qz));
+    for (((vx, vy), vz), (((px, py), pz), ((qx, qy), qz))) in chunks.zip(positions) {
         for l in 0..LANES {
-            // |v|^2, summed in the order of glam's Vec3::length_squared.
-            let s2 = a[l] * a[l] + b[l] * b[l] + c[l] * c[l];
-            lane_max[l] = if s2 > lane_max[l] { s2 } else { lane_max[l] };
-            lane_bad[l] = if s2 < f32::INFINITY { lane_bad[l] } else { 1.0 };
+            let p = [px[l], py[l], pz[l]];
+            let q = [qx[l], qy[l], qz[l]];
+            [vx[l], vy[l], vz[l]] = lane(p, q, &mut lane_max[l], &mut lane_bad[l]);
         }
     }
-    for ((a, b), c) in tx.iter().zip(ty).zip(tz) {
-        let s2 = a * a + b * b + c * c;
-        lane_max[0] = if s2 > lane_max[0] { s2 } else { lane_max[0] };
-        lane_bad[0] = if s2 < f32::INFINITY { lane_bad[0] } else { 1.0 };
+    for i in n / LANES * LANES..n {
+        let p = [x.x[i], x.y[i], x.z[i]];
+        let q = [x_prev.x[i], x_prev.y[i], x_prev.z[i]];
+        [v.x[i], v.y[i], v.z[i]] = lane(p, q, &mut lane_max[0], &mut lane_bad[0]);
     }
     let max2 = lane_max.into_iter().fold(0.0f32, f32::max);
     (max2, lane_bad.into_iter().any(|b| b != 0.0))
@@ -1026,11 +1042,7 @@ impl Solver {
         h: f32,
         k: u32,
     ) -> Result<f32, Divergence> {
-        let inv_h = 1.0 / h;
-        velocity_axis(&mut self.v.x, &self.x.x, &self.x_prev.x, inv_h);
-        velocity_axis(&mut self.v.y, &self.x.y, &self.x_prev.y, inv_h);
-        velocity_axis(&mut self.v.z, &self.x.z, &self.x_prev.z, inv_h);
-        let (max2, bad) = max_speed2(&self.v.x, &self.v.y, &self.v.z);
+        let (max2, bad) = velocities_and_max_speed2(&mut self.v, &self.x, &self.x_prev, 1.0 / h);
         let max_speed = max2.sqrt();
         if bad || max_speed > params.max_speed_m_s {
             return Err(self.divergence(params, k));
