@@ -880,13 +880,7 @@ pub(crate) fn resolve_box_soa(
     let mut several = false;
     for i in 0..n {
         let (pc, pp) = ([px[i], py[i], pz[i]], [qx[i], qy[i], qz[i]]);
-        let inside = (w[i] > 0.0)
-            & (pc[0] > lo[0])
-            & (pc[1] > lo[1])
-            & (pc[2] > lo[2])
-            & (pc[0] < hi[0])
-            & (pc[1] < hi[1])
-            & (pc[2] < hi[2]);
+        let inside = (w[i] > 0.0) & strictly_inside(pc, lo, hi);
         let outside = |k: usize| u32::from((pp[k] <= lo[k]) | (pp[k] >= hi[k]));
         several |= inside & (outside(0) + outside(1) + outside(2) >= 2);
     }
@@ -903,6 +897,17 @@ pub(crate) fn resolve_box_soa(
     } else {
         box_lanes::<false>(&block, ox, oy, oz)
     }
+}
+
+/// Whether `p` lies strictly inside the box `lo..hi` (false for a NaN coordinate), branch-free.
+#[inline(always)]
+fn strictly_inside(p: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> bool {
+    (p[0] > lo[0])
+        & (p[1] > lo[1])
+        & (p[2] > lo[2])
+        & (p[0] < hi[0])
+        & (p[1] < hi[1])
+        & (p[2] < hi[2])
 }
 
 /// The inputs of [`box_lanes`]: positions, start-of-substep positions and inverse masses of a block, the inflated
@@ -941,13 +946,7 @@ fn box_lanes<const ENTRY_T: bool>(
     for i in 0..n {
         let pc = [px[i], py[i], pz[i]];
         let pp = [qx[i], qy[i], qz[i]];
-        let inside = (w[i] > 0.0)
-            & (pc[0] > lo[0])
-            & (pc[1] > lo[1])
-            & (pc[2] > lo[2])
-            & (pc[0] < hi[0])
-            & (pc[1] < hi[1])
-            & (pc[2] < hi[2]);
+        let inside = (w[i] > 0.0) & strictly_inside(pc, lo, hi);
         // Entry face: the largest entry parameter t of the slab test over the axes x_prev lies outside of.
         let mut has = false;
         let mut best_t = 0.0f32;
@@ -1583,48 +1582,11 @@ mod tests {
             }
         }
         let (margin, mu) = (0.006, 0.5);
-        let mut expected = x.clone();
-        let mut expected_contacts = 0;
-        for i in 0..n {
-            if w[i] > 0.0 {
-                let mut p = expected.get(i);
-                expected_contacts += world.resolve_static(&mut p, prev.get(i), margin, mu);
-                expected_contacts += resolve_sphere(
-                    sphere.centre_prev,
-                    sphere.centre,
-                    sphere.radius_m,
-                    &mut p,
-                    prev.get(i),
-                    margin,
-                    mu,
-                ) as u32;
-                expected.set(i, p);
-            }
-        }
-        let mut spare = Coords::default();
-        spare.resize(n);
-        let contacts = world.resolve_all(
-            &mut x,
-            &mut spare,
-            &mut CapsuleScratch::default(),
-            &prev,
-            &w,
-            margin,
-            mu,
-            Some(sphere),
-        );
-        assert_eq!(contacts, expected_contacts);
+        let contacts = resolve_all_checked(&world, &mut x, &prev, &w, margin, mu, Some(sphere));
         assert!(
             contacts > 300,
             "only {contacts} contacts: the test does not exercise the passes"
         );
-        for i in 0..n {
-            assert_eq!(
-                x.get(i).to_array().map(f32::to_bits),
-                expected.get(i).to_array().map(f32::to_bits),
-                "vertex {i}"
-            );
-        }
     }
 
     #[test]
@@ -1666,25 +1628,57 @@ mod tests {
             prev.set(i, q);
         }
         let (margin, mu) = (0.006, 0.5);
+        let contacts = resolve_all_checked(&world, &mut x, &prev, &w, margin, mu, None);
+        assert_eq!(contacts as usize, 2 * BLOCK);
+        // The corner vertex left through the face it crossed last, y (entry parameters x 0.3, y 0.6, z 0.1); without
+        // the parameters the first axis, x, would have been taken.
+        assert!(x.get(BLOCK + 7).y > b.max.y);
+        assert!(x.get(BLOCK + 7).x < b.max.x + margin);
+    }
+
+    /// Runs [`CollisionWorld::resolve_all`] on `x` and asserts that every vertex and the contact count equal the
+    /// scalar path ([`CollisionWorld::resolve_static`], then the sphere) bit for bit; returns the contacts.
+    fn resolve_all_checked(
+        world: &CollisionWorld,
+        x: &mut Coords,
+        prev: &Coords,
+        w: &[f32],
+        margin: f32,
+        mu: f32,
+        sphere: Option<SphereMotion>,
+    ) -> u32 {
+        let n = w.len();
         let mut expected = x.clone();
-        for i in 0..n {
+        let mut expected_contacts = 0;
+        for i in (0..n).filter(|&i| w[i] > 0.0) {
             let mut p = expected.get(i);
-            world.resolve_static(&mut p, prev.get(i), margin, mu);
+            expected_contacts += world.resolve_static(&mut p, prev.get(i), margin, mu);
+            if let Some(s) = sphere {
+                expected_contacts += resolve_sphere(
+                    s.centre_prev,
+                    s.centre,
+                    s.radius_m,
+                    &mut p,
+                    prev.get(i),
+                    margin,
+                    mu,
+                ) as u32;
+            }
             expected.set(i, p);
         }
         let mut spare = Coords::default();
         spare.resize(n);
         let contacts = world.resolve_all(
-            &mut x,
+            x,
             &mut spare,
             &mut CapsuleScratch::default(),
-            &prev,
-            &w,
+            prev,
+            w,
             margin,
             mu,
-            None,
+            sphere,
         );
-        assert_eq!(contacts as usize, 2 * BLOCK);
+        assert_eq!(contacts, expected_contacts);
         for i in 0..n {
             assert_eq!(
                 x.get(i).to_array().map(f32::to_bits),
@@ -1692,9 +1686,6 @@ mod tests {
                 "vertex {i}"
             );
         }
-        // The corner vertex left through the face it crossed last, y (entry parameters x 0.3, y 0.6, z 0.1); without
-        // the parameters the first axis, x, would have been taken.
-        assert!(x.get(BLOCK + 7).y > b.max.y);
-        assert!(x.get(BLOCK + 7).x < b.max.x + margin);
+        contacts
     }
 }
