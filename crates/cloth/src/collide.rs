@@ -412,7 +412,7 @@ impl CollisionWorld {
     /// cell). A push by depth d moves the point by at most (1 + mu) d (the normal push plus the friction
     /// correction, which is at most mu d), so once the pushes add up to that distance (a vertex that started
     /// centimetres deep inside a body part) the point finishes over all the remaining capsules.
-    #[inline]
+    #[inline(always)]
     fn resolve_cell_capsules(
         &self,
         cell: usize,
