@@ -881,8 +881,12 @@ fn spawn_collect(dir: &Path, out: &str) -> Child {
 fn collect_killed_at_ten_seeded_moments_and_resumed_writes_the_uninterrupted_bytes() {
     let dir = fresh_dir("crash");
     std::fs::write(dir.join("fast.toml"), FAST).unwrap();
+    let timer = Instant::now();
     let mut whole = spawn_collect(&dir, "whole.jsonl");
     assert!(whole.wait().unwrap().success());
+    // The kill moments scale with how long the run takes on this machine and build (a fixed range let a fast
+    // simulator finish before enough kills landed).
+    let whole_ms = timer.elapsed().as_secs_f64() * 1e3;
     let expected = std::fs::read(dir.join("whole.jsonl")).unwrap();
     assert_eq!(
         expected.iter().filter(|&&b| b == b'\n').count(),
@@ -896,8 +900,10 @@ fn collect_killed_at_ten_seeded_moments_and_resumed_writes_the_uninterrupted_byt
     while kills < 10 {
         let before = line_count(&part);
         let mut child = spawn_collect(&dir, "part.jsonl");
-        // A random moment: anywhere from process start-up to a few generations in.
-        let delay = Duration::from_millis(rng.random_range(5..400));
+        // A random moment: anywhere from process start-up to most of the way through what is left of the run.
+        let left = (97 - before.min(97)) as f64 / 97.0;
+        let latest_ms = (0.9 * whole_ms * left).max(10.0);
+        let delay = Duration::from_secs_f64(rng.random_range(5.0..latest_ms) / 1e3);
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_some() {
             break; // finished before the kill: nothing left to interrupt

@@ -20,25 +20,20 @@ impl Coords {
         self.z.resize(n, 0.0);
     }
 
-    /// Loads the row-major grid vertices `v` (rows of `nx`), row `j` into memory row `slot_of_row[j]`.
-    pub(crate) fn load_rows(&mut self, v: &[Vec3], nx: usize, slot_of_row: &[u32]) {
-        for (row, &slot) in v.chunks_exact(nx).zip(slot_of_row) {
-            let at = slot as usize * nx;
-            for (i, p) in row.iter().enumerate() {
-                self.x[at + i] = p.x;
-                self.y[at + i] = p.y;
-                self.z[at + i] = p.z;
-            }
+    /// Loads the vertices `v`, vertex `k` into memory slot `slot[k]` (a permutation).
+    pub(crate) fn load_permuted(&mut self, v: &[Vec3], slot: &[u32]) {
+        for (p, &m) in v.iter().zip(slot) {
+            let m = m as usize;
+            self.x[m] = p.x;
+            self.y[m] = p.y;
+            self.z[m] = p.z;
         }
     }
 
-    /// The inverse of [`Coords::load_rows`].
-    pub(crate) fn store_rows(&self, v: &mut [Vec3], nx: usize, slot_of_row: &[u32]) {
-        for (row, &slot) in v.chunks_exact_mut(nx).zip(slot_of_row) {
-            let at = slot as usize * nx;
-            for (i, p) in row.iter_mut().enumerate() {
-                *p = Vec3::new(self.x[at + i], self.y[at + i], self.z[at + i]);
-            }
+    /// The inverse of [`Coords::load_permuted`].
+    pub(crate) fn store_permuted(&self, v: &mut [Vec3], slot: &[u32]) {
+        for (p, &m) in v.iter_mut().zip(slot) {
+            *p = self.get(m as usize);
         }
     }
 

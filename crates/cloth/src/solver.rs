@@ -19,16 +19,17 @@
 //! the compiler then turns each colour into SIMD loops, compiled three times by `multiversion` (AVX-512, AVX2 and
 //! the x86-64 baseline SSE2; no per-machine build flags) and dispatched once to the widest the machine has
 //! ([`simd_target`]). Short loops cost more per constraint than long ones (loop set-up and remainder lanes: a 39-lane
-//! shear row cost about 1.1 ns per constraint, a 1,060-lane run 0.7 ns), so the plan makes every colour as few long
-//! runs as it can:
-//! - the rows are stored in the order `j mod 4` = 0, 2, 1, 3 ([`row_slots`]), so that the rows a y or shear colour
-//!   pairs are two groups of rows in step: each such colour is one or two runs `a[k]`-`a[k + off]` of about 500
-//!   lanes ([`push_runs`]), instead of one run per row; lanes that bridge the end of a row (shear) are masked off;
-//! - runs of one colour that are contiguous are merged into one loop ([`push_merged`]), and the bend-x rows of the
-//!   second colour, when the width is a multiple of 4, into one masked run ([`SweepKind::MaskedSkipOnePairs`]).
+//! shear row cost about 1.1 ns per constraint, a 1,060-lane run 0.7 ns), and loops over interleaved pairs cost more
+//! than loops over two separate ranges (the compiler de-interleaves them with shuffles), so the vertices are stored in
+//! a layout in which every colour is a few long runs `a[k]`-`a[k + off]` over two disjoint ranges
+//! ([`memory_slots`]): grouped by column class `i mod 4`, then by row in the order of the row classes
+//! `j mod 4` = 0, 2, 1, 3, then by `i / 4`. A colour pairs `(i, j)` with `(i + di, j + dj)` for the vertices of some
+//! column and row classes, so in this layout it pairs whole classes in step; [`push_runs`] turns each colour's pairs
+//! into at most a handful of runs of 100 to 530 lanes (a lane that would bridge the end of a row is masked off,
+//! [`SweepKind::MaskedOffset`]).
 //!
 //! The colours, in solver order:
-//! - stretch x `(i, j)-(i+1, j)`: even i, odd i (adjacent pairs of one row, de-interleaved by the compiler);
+//! - stretch x `(i, j)-(i+1, j)`: even i, odd i;
 //! - stretch y `(i, j)-(i, j+1)`: even j, odd j;
 //! - shear `(i, j)-(i+1, j+1)` for even j, odd j, then `(i+1, j)-(i, j+1)` for even j, odd j;
 //! - bend x `(i, j)-(i+2, j)`: `i mod 4` in {0, 1}, then in {2, 3};
@@ -129,40 +130,30 @@ impl Stencil {
     }
 }
 
-/// How one sweep addresses its independent constraints in the row-major vertex arrays.
+/// How one sweep addresses its independent constraints in the solver's vertex arrays ([`memory_slots`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum SweepKind {
     /// Vertices `start + k` and `start + off + k` for `k < len` (`off >= len`, so the two ranges are disjoint).
     Offset { start: u32, off: u32, len: u32 },
-    /// Adjacent pairs `(start + 2k, start + 2k + 1)` within `start..end`.
-    Pairs { start: u32, end: u32 },
-    /// Skip-one pairs `(c, c + 2)`, `(c + 1, c + 3)` for `c = start + 4k` within `start..end`.
-    SkipOnePairs { start: u32, end: u32 },
-    /// As `Offset`, but only the lanes `k` whose flag `ColourPlan::pair_flags[flags_at + k]` is set (a run over
-    /// several rows that bridges lanes of no constraint).
+    /// As `Offset`, but only the lanes `k` whose flag `ColourPlan::pair_flags[flags_at + k]` is set (a run that
+    /// bridges lanes of no constraint, e.g. at the end of a row).
     MaskedOffset {
         start: u32,
         off: u32,
         len: u32,
         flags_at: u32,
     },
-    /// The skip-one pairs of several rows merged into one run: as `SkipOnePairs`, but only the groups of four
-    /// `c = start + 4k` whose flag `ColourPlan::pair_flags[flags_at + k]` is set (the groups straddling two rows are
-    /// not).
-    MaskedSkipOnePairs { start: u32, end: u32, flags_at: u32 },
 }
 
 /// The sweeps of one Gauss-Seidel pass, in solver order, the lane flags of the masked sweeps, and the memory layout
-/// of the rows they address.
+/// they address.
 #[derive(Clone, Debug, Default, PartialEq)]
 struct ColourPlan {
-    /// Vertices per row.
-    nx: u32,
-    /// Memory slot of each grid row ([`row_slots`]): vertex (i, j) is at `slot_of_row[j] * nx + i`.
-    slot_of_row: Vec<u32>,
+    /// Memory index of every grid vertex (row-major `v = j n_x + i`), [`memory_slots`].
+    slot_of_vertex: Vec<u32>,
     sweeps: Vec<Sweep>,
-    /// One flag per lane of every `MaskedOffset` run and per group of four of every `MaskedSkipOnePairs` run, 1 if
-    /// its constraints are projected, else 0 (`f32`, so the SIMD select needs no conversion).
+    /// One flag per lane of every `MaskedOffset` run, 1 if its constraint is projected, else 0 (`f32`, so the SIMD
+    /// select needs no conversion).
     pair_flags: Vec<f32>,
 }
 
@@ -170,8 +161,7 @@ impl ColourPlan {
     /// Memory index of grid vertex `v` (row-major `v = j n_x + i`).
     #[inline]
     fn slot(&self, v: usize) -> usize {
-        let nx = self.nx as usize;
-        self.slot_of_row[v / nx] as usize * nx + v % nx
+        self.slot_of_vertex[v] as usize
     }
 }
 
@@ -191,119 +181,91 @@ struct Coeffs {
     alpha_tilde: f32,
 }
 
-/// Memory slot of every grid row in the solver's arrays: the rows with `j mod 4 = 0` first, then `2`, `1` and `3`,
-/// each group in increasing `j`. Rows stay contiguous (the x stencils are unchanged), and every colour of the y and
-/// shear stencils pairs rows of two groups in step, so it is one or two long runs instead of one short run per row
-/// (e.g. stretch y, even j: rows 4m with 4m + 1, and 4m + 2 with 4m + 3).
-fn row_slots(ny: usize) -> Vec<u32> {
-    let mut slot = vec![0u32; ny];
-    let mut next = 0u32;
-    for class in [0, 2, 1, 3] {
+/// Order of the residues mod 4 of the rows (and of the columns) in memory: 0, 2, 1, 3.
+const CLASS_ORDER: [usize; 4] = [0, 2, 1, 3];
+
+/// Memory index of every vertex `(i, j)` of an `n_x` x `n_y` grid in the solver's arrays: the vertices are grouped
+/// by column class `i mod 4` (in the order 0, 1, 2, 3), within a group by row, the rows in the order of their class
+/// `j mod 4` = 0, 2, 1, 3 (each class in increasing `j`), and within a row by `i / 4`. Every colour pairs vertex
+/// `(i, j)` with `(i + di, j + dj)` for `(i mod 4, j mod 4)` in a fixed set, so in this layout its pairs line up into
+/// a few long runs `a[k]`-`a[k + off]` (e.g. stretch x, even i: all of column class 0 against all of class 1, then 2
+/// against 3), with a masked lane where a run bridges the end of a row; in row-major order most colours were one short
+/// run per row.
+fn memory_slots(nx: usize, ny: usize) -> Vec<u32> {
+    let mut row_slot = vec![0usize; ny];
+    let mut next = 0;
+    for class in CLASS_ORDER {
         for j in (class..ny).step_by(4) {
-            slot[j] = next;
+            row_slot[j] = next;
             next += 1;
+        }
+    }
+    let count = |b: usize| if nx > b { (nx - 1 - b) / 4 + 1 } else { 0 };
+    let mut base = [0usize; 4];
+    for b in 1..4 {
+        base[b] = base[b - 1] + ny * count(b - 1);
+    }
+    let mut slot = vec![0u32; nx * ny];
+    for j in 0..ny {
+        for i in 0..nx {
+            let b = i % 4;
+            slot[j * nx + i] = (base[b] + row_slot[j] * count(b) + i / 4) as u32;
         }
     }
     slot
 }
 
-/// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc), in the memory layout of
-/// [`row_slots`]. Within a colour no two constraints share a vertex; colours follow each other, so the plan is one
-/// Gauss-Seidel pass.
+/// The colour plan of an `n_x` x `n_y` grid: sweeps in solver order (module doc), in the layout of
+/// [`memory_slots`]. Within a colour no two constraints share a vertex; colours follow each other, so the plan is
+/// one Gauss-Seidel pass.
 fn colour_plan(nx: usize, ny: usize) -> ColourPlan {
-    let slot_of_row = row_slots(ny);
+    let slot = memory_slots(nx, ny);
     let mut plan = ColourPlan {
-        nx: nx as u32,
-        slot_of_row: slot_of_row.clone(),
+        slot_of_vertex: slot.clone(),
         ..ColourPlan::default()
     };
-    // Memory index of vertex (i, j).
-    let at = |i: usize, j: usize| slot_of_row[j] * nx as u32 + i as u32;
-    // Start of memory row s (x stencils: every row takes part, so they run in memory order).
-    let row = |s: usize| (s * nx) as u32;
-    // Colours are numbered in plan order; only sweeps of one colour may be merged.
-    let mut colour = 0u32;
-    let mut last_colour = u32::MAX;
-    let mut push = |plan: &mut ColourPlan, stencil, colour: u32, kind| {
-        push_merged(plan, colour == last_colour, Sweep { stencil, kind });
-        last_colour = colour;
-    };
-    if nx >= 2 {
-        // Stretch x, even i then odd i, one row at a time so that pairs never straddle two rows.
-        for first in 0..2 {
-            colour += 1;
-            for s in 0..ny {
-                let kind = SweepKind::Pairs {
-                    start: row(s) + first,
-                    end: row(s + 1),
-                };
-                push(&mut plan, Stencil::StretchX, colour, kind);
-            }
-        }
-    }
-    // The y and shear stencils: vertex (i, j) with (i + di, j + dj) for the rows j of one colour.
-    let y_colour = |plan: &mut ColourPlan, stencil, di: isize, dj: usize, rows: Vec<usize>| {
+    // One colour: vertex (i, j) with (i + di, j + dj) for every (i, j) that `take` admits, both inside the grid.
+    let mut colour = |stencil, di: usize, dj: usize, take: &dyn Fn(usize, usize) -> bool| {
         let mut pairs = Vec::new();
-        for j in rows {
+        for j in 0..ny.saturating_sub(dj) {
             for i in 0..nx {
-                let i2 = i as isize + di;
-                if (0..nx as isize).contains(&i2) {
-                    pairs.push((at(i, j), at(i2 as usize, j + dj)));
+                // Shear's second diagonal (i + 1, j)-(i, j + 1) is written with di = usize::MAX (i - 1).
+                let i2 = i.wrapping_add(di);
+                if i2 < nx && take(i, j) {
+                    pairs.push((slot[j * nx + i], slot[(j + dj) * nx + i2]));
                 }
             }
         }
-        push_runs(plan, stencil, pairs);
+        push_runs(&mut plan, stencil, pairs);
     };
-    if ny >= 2 {
-        // Stretch y, rows j and j + 1 for even j, then odd j.
+    const LEFT: usize = usize::MAX;
+    // Stretch x, even i then odd i.
+    for first in 0..2 {
+        colour(Stencil::StretchX, 1, 0, &|i, _| i % 2 == first);
+    }
+    // Stretch y, even j then odd j.
+    for first in 0..2 {
+        colour(Stencil::StretchY, 0, 1, &|_, j| j % 2 == first);
+    }
+    // Shear (i, j)-(i+1, j+1) for even j, odd j; then (i+1, j)-(i, j+1), written as (i, j)-(i-1, j+1), for even j,
+    // odd j.
+    for di in [1, LEFT] {
         for first in 0..2 {
-            y_colour(
-                &mut plan,
-                Stencil::StretchY,
-                0,
-                1,
-                (first..ny - 1).step_by(2).collect(),
-            );
+            colour(Stencil::Shear, di, 1, &|_, j| j % 2 == first);
         }
     }
-    if nx >= 2 && ny >= 2 {
-        // Shear (i, j)-(i+1, j+1) for even j, odd j; then (i+1, j)-(i, j+1) for even j, odd j.
-        for di in [1, -1] {
-            for first in 0..2 {
-                y_colour(
-                    &mut plan,
-                    Stencil::Shear,
-                    di,
-                    1,
-                    (first..ny - 1).step_by(2).collect(),
-                );
-            }
-        }
+    // Bend x: i mod 4 in {0, 1}, then in {2, 3}.
+    for first in [0, 2] {
+        colour(Stencil::BendX, 2, 0, &|i, _| i % 4 / 2 == first / 2);
     }
-    if nx >= 3 {
-        // Bend x: i mod 4 in {0, 1}, then in {2, 3}.
-        for first in [0, 2] {
-            colour += 1;
-            for s in 0..ny {
-                let kind = SweepKind::SkipOnePairs {
-                    start: row(s) + first,
-                    end: row(s + 1),
-                };
-                push(&mut plan, Stencil::BendX, colour, kind);
-            }
-        }
-    }
-    if ny >= 3 {
-        // Bend y: j mod 4 in {0, 1}, then in {2, 3}.
-        for first in [0, 2] {
-            let rows = (0..ny - 2).filter(|j| j % 4 / 2 == first / 2).collect();
-            y_colour(&mut plan, Stencil::BendY, 0, 2, rows);
-        }
+    // Bend y: j mod 4 in {0, 1}, then in {2, 3}.
+    for first in [0, 2] {
+        colour(Stencil::BendY, 0, 2, &|_, j| j % 4 / 2 == first / 2);
     }
     plan
 }
 
-/// Longest gap in lanes that a run of [`push_runs`] bridges with masked lanes (the shear rows leave one).
+/// Longest gap in lanes that a run of [`push_runs`] bridges with masked lanes (a row end leaves one).
 const MAX_RUN_GAP: u32 = 4;
 
 /// Appends one colour given as memory index pairs (no index twice) as few long runs: the pairs are grouped by the
@@ -351,101 +313,6 @@ fn push_runs(plan: &mut ColourPlan, stencil: Stencil, pairs: Vec<(u32, u32)>) {
         };
         plan.sweeps.push(Sweep { stencil, kind });
     }
-}
-
-/// Appends `sweep` to `plan`, or, if it belongs to the same colour as the last sweep and continues it without
-/// changing the stencil's pairing, extends the last sweep instead: the same constraints in fewer, longer SIMD loops
-/// (e.g. the even-i stretch pairs of all rows of an even-width grid are one run). Constraints of one colour are
-/// independent, so grouping them differently gives the same numbers. Skip-one runs separated by a gap that keeps
-/// their groups of four aligned become one masked run (the bend-x rows `4k + 2` of a grid whose width is a multiple
-/// of 4: otherwise rows of nine groups, too short for one 16-lane vector, run scalar).
-fn push_merged(plan: &mut ColourPlan, same_colour: bool, sweep: Sweep) {
-    let flags = &mut plan.pair_flags;
-    if same_colour
-        && let Some(last) = plan.sweeps.last_mut()
-        && last.stencil == sweep.stencil
-    {
-        let merged = match (last.kind, sweep.kind) {
-            // Pairs (start + 2k, start + 2k + 1): the next run must start on the same parity.
-            (SweepKind::Pairs { start, end }, SweepKind::Pairs { start: s2, end: e2 })
-                if s2 == end && (end - start) % 2 == 0 =>
-            {
-                Some(SweepKind::Pairs { start, end: e2 })
-            }
-            // Groups of four (c, c + 2), (c + 1, c + 3): the first run must hold whole groups only.
-            (
-                SweepKind::SkipOnePairs { start, end },
-                SweepKind::SkipOnePairs { start: s2, end: e2 },
-            ) if s2 == end && (end - start) % 4 == 0 => {
-                Some(SweepKind::SkipOnePairs { start, end: e2 })
-            }
-            // Aligned groups with a gap (or a partial last group) between the runs: flag the real groups. A run
-            // ending in a group of three (whose first pair is real, its second not) is not merged.
-            (
-                SweepKind::SkipOnePairs { start, end },
-                SweepKind::SkipOnePairs { start: s2, end: e2 },
-            ) if s2 >= end && (s2 - start) % 4 == 0 && (end - start) % 4 != 3 => {
-                let flags_at = flags.len() as u32;
-                push_group_flags(flags, start, end, s2);
-                push_group_flags(flags, s2, e2, s2 + (e2 - s2) / 4 * 4);
-                Some(SweepKind::MaskedSkipOnePairs {
-                    start,
-                    end: e2,
-                    flags_at,
-                })
-            }
-            (
-                SweepKind::MaskedSkipOnePairs {
-                    start,
-                    end,
-                    flags_at,
-                },
-                SweepKind::SkipOnePairs { start: s2, end: e2 },
-            ) if s2 >= end && (s2 - start) % 4 == 0 && (end - start) % 4 != 3 => {
-                // The last run's partial group and the gap's groups hold no real pair.
-                debug_assert_eq!(flags.len() as u32, flags_at + (end - start) / 4);
-                flags.extend(std::iter::repeat_n(
-                    0.0,
-                    ((s2 - start) / 4 - (end - start) / 4) as usize,
-                ));
-                push_group_flags(flags, s2, e2, s2 + (e2 - s2) / 4 * 4);
-                Some(SweepKind::MaskedSkipOnePairs {
-                    start,
-                    end: e2,
-                    flags_at,
-                })
-            }
-            // Runs a[k] - a[k + off]: contiguous first ranges, still disjoint from the second ranges.
-            (
-                SweepKind::Offset { start, off, len },
-                SweepKind::Offset {
-                    start: s2,
-                    off: o2,
-                    len: l2,
-                },
-            ) if o2 == off && s2 == start + len && len + l2 <= off => Some(SweepKind::Offset {
-                start,
-                off,
-                len: len + l2,
-            }),
-            _ => None,
-        };
-        if let Some(kind) = merged {
-            last.kind = kind;
-            return;
-        }
-    }
-    plan.sweeps.push(sweep);
-}
-
-/// Flags of the groups of four `c = start + 4k < pad_to` of a skip-one run over `start..end` (`pad_to - start` a
-/// multiple of 4): 1 when the group lies inside the run (both its pairs `(c, c + 2)`, `(c + 1, c + 3)` are real).
-fn push_group_flags(flags: &mut Vec<f32>, start: u32, end: u32, pad_to: u32) {
-    flags.extend(
-        (start..pad_to)
-            .step_by(4)
-            .map(|c| f32::from(u8::from(c + 3 < end))),
-    );
 }
 
 /// Projects one distance constraint C = |x_i - x_j| - l0 from lambda = 0 (Macklin et al. 2016 eq. 18):
@@ -518,42 +385,6 @@ fn run_sweep(p: &mut Coords, w: &[f32], flags: &[f32], kind: SweepKind, c: Coeff
             let on = &flags[flags_at as usize..flags_at as usize + len];
             sweep_masked_runs(xa, ya, za, wa, xb, yb, zb, wb, on, c);
         }
-        SweepKind::Pairs { start, end } => {
-            let r = start as usize..end as usize;
-            sweep_pairs(
-                &mut p.x[r.clone()],
-                &mut p.y[r.clone()],
-                &mut p.z[r.clone()],
-                &w[r],
-                c,
-            );
-        }
-        SweepKind::SkipOnePairs { start, end } => {
-            let r = start as usize..end as usize;
-            sweep_skip_one_pairs(
-                &mut p.x[r.clone()],
-                &mut p.y[r.clone()],
-                &mut p.z[r.clone()],
-                &w[r],
-                c,
-            );
-        }
-        SweepKind::MaskedSkipOnePairs {
-            start,
-            end,
-            flags_at,
-        } => {
-            let r = start as usize..end as usize;
-            let f = flags_at as usize..flags_at as usize + r.len() / 4;
-            sweep_masked_skip_one_pairs(
-                &mut p.x[r.clone()],
-                &mut p.y[r.clone()],
-                &mut p.z[r.clone()],
-                &w[r],
-                &flags[f],
-                c,
-            );
-        }
     }
 }
 
@@ -612,70 +443,6 @@ fn sweep_masked_runs(
             wb[k],
             c,
         );
-    }
-}
-
-/// Constraints `(2k, 2k + 1)` of the run (the compiler de-interleaves the pairs into SIMD lanes).
-#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn sweep_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
-    let (xs, _) = x.as_chunks_mut::<2>();
-    let (ys, _) = y.as_chunks_mut::<2>();
-    let (zs, _) = z.as_chunks_mut::<2>();
-    let (ws, _) = w.as_chunks::<2>();
-    for ((([xi, xj], [yi, yj]), [zi, zj]), [wi, wj]) in
-        xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()).zip(ws)
-    {
-        project(xi, yi, zi, *wi, xj, yj, zj, *wj, c);
-    }
-}
-
-/// Constraints `(4k, 4k + 2)` and `(4k + 1, 4k + 3)` of the run.
-#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn sweep_skip_one_pairs(x: &mut [f32], y: &mut [f32], z: &mut [f32], w: &[f32], c: Coeffs) {
-    let (xs, xt) = x.as_chunks_mut::<4>();
-    let (ys, yt) = y.as_chunks_mut::<4>();
-    let (zs, zt) = z.as_chunks_mut::<4>();
-    let (ws, wt) = w.as_chunks::<4>();
-    for ((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]) in
-        xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()).zip(ws)
-    {
-        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
-        project(xb, yb, zb, *wb, xd, yd, zd, *wd, c);
-    }
-    // A tail of three vertices (c, c + 1, c + 2) still holds the constraint (c, c + 2).
-    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc]) = (xt, yt, zt, wt) {
-        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
-    }
-}
-
-/// As [`sweep_skip_one_pairs`], projecting only the groups of four `k` whose flag `on[k]` is not 0; the others
-/// keep their vertices bit for bit (a select, so the loop stays SIMD).
-#[multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn sweep_masked_skip_one_pairs(
-    x: &mut [f32],
-    y: &mut [f32],
-    z: &mut [f32],
-    w: &[f32],
-    on: &[f32],
-    c: Coeffs,
-) {
-    let (xs, xt) = x.as_chunks_mut::<4>();
-    let (ys, yt) = y.as_chunks_mut::<4>();
-    let (zs, zt) = z.as_chunks_mut::<4>();
-    let (ws, wt) = w.as_chunks::<4>();
-    for (((([xa, xb, xc, xd], [ya, yb, yc, yd]), [za, zb, zc, zd]), [wa, wb, wc, wd]), &f) in xs
-        .iter_mut()
-        .zip(ys.iter_mut())
-        .zip(zs.iter_mut())
-        .zip(ws)
-        .zip(on)
-    {
-        project_if(f != 0.0, xa, ya, za, *wa, xc, yc, zc, *wc, c);
-        project_if(f != 0.0, xb, yb, zb, *wb, xd, yd, zd, *wd, c);
-    }
-    // A tail of three vertices (c, c + 1, c + 2) of the last run still holds the constraint (c, c + 2).
-    if let ([xa, _, xc], [ya, _, yc], [za, _, zc], [wa, _, wc]) = (xt, yt, zt, wt) {
-        project(xa, ya, za, *wa, xc, yc, zc, *wc, c);
     }
 }
 
@@ -786,7 +553,7 @@ pub struct Solver {
     /// Colour plan of that grid.
     plan: ColourPlan,
     /// Inverse vertex masses in 1/kg (0 for grasped vertices). This and the coordinate arrays below hold the
-    /// vertices in the plan's memory layout ([`row_slots`]).
+    /// vertices in the plan's memory layout ([`memory_slots`]).
     inv_mass: Vec<f32>,
     /// Positions in m.
     x: Coords,
@@ -872,16 +639,10 @@ impl Solver {
                 self.inv_mass[self.plan.slot(a as usize)] = 0.0;
             }
         }
-        self.x.load_rows(
-            &state.positions,
-            self.plan.nx as usize,
-            &self.plan.slot_of_row,
-        );
-        self.v.load_rows(
-            &state.velocities,
-            self.plan.nx as usize,
-            &self.plan.slot_of_row,
-        );
+        self.x
+            .load_permuted(&state.positions, &self.plan.slot_of_vertex);
+        self.v
+            .load_permuted(&state.velocities, &self.plan.slot_of_vertex);
 
         let h = dt_s / substeps as f32;
         let start_centre = gripper.as_ref().map(|(g, _)| g.centre);
@@ -916,16 +677,10 @@ impl Solver {
                 }
             }
         }
-        self.x.store_rows(
-            &mut state.positions,
-            self.plan.nx as usize,
-            &self.plan.slot_of_row,
-        );
-        self.v.store_rows(
-            &mut state.velocities,
-            self.plan.nx as usize,
-            &self.plan.slot_of_row,
-        );
+        self.x
+            .store_permuted(&mut state.positions, &self.plan.slot_of_vertex);
+        self.v
+            .store_permuted(&mut state.velocities, &self.plan.slot_of_vertex);
         result.map(|()| stats)
     }
 
@@ -1123,28 +878,6 @@ mod tests {
                 .filter(|a| flags[(flags_at + a - start) as usize] != 0.0)
                 .map(|a| (a, a + off))
                 .collect(),
-            SweepKind::Pairs { start, end } => (start..end)
-                .step_by(2)
-                .filter(|a| a + 1 < end)
-                .map(|a| (a, a + 1))
-                .collect(),
-            SweepKind::SkipOnePairs { start, end } => (start..end)
-                .filter(|a| (a - start) % 4 < 2 && a + 2 < end)
-                .map(|a| (a, a + 2))
-                .collect(),
-            SweepKind::MaskedSkipOnePairs {
-                start,
-                end,
-                flags_at,
-            } => (start..end)
-                .filter(|a| (a - start) % 4 < 2 && a + 2 < end)
-                .filter(|a| {
-                    let group = (a - start) / 4;
-                    // The tail of three (no flag) holds one pair.
-                    group >= (end - start) / 4 || flags[(flags_at + group) as usize] != 0.0
-                })
-                .map(|a| (a, a + 2))
-                .collect(),
         }
     }
 
@@ -1189,11 +922,9 @@ mod tests {
                     .into_iter()
                     .map(|(a, b)| (vertex_at[a as usize], vertex_at[b as usize]))
                     .collect();
-                if let SweepKind::Offset { off, len, .. }
-                | SweepKind::MaskedOffset { off, len, .. } = sweep.kind
-                {
-                    assert!(off >= len, "{nx}x{ny}: overlapping runs in {sweep:?}");
-                }
+                let (SweepKind::Offset { off, len, .. } | SweepKind::MaskedOffset { off, len, .. }) =
+                    sweep.kind;
+                assert!(off >= len, "{nx}x{ny}: overlapping runs in {sweep:?}");
                 // Independent lanes: no vertex twice in one sweep, so the SIMD loop equals sequential projection.
                 let mut seen = vec![false; mesh.n_vertices()];
                 for &(a, b) in &pairs {
@@ -1229,45 +960,29 @@ mod tests {
     }
 
     #[test]
-    fn bend_x_rows_of_a_width_divisible_by_four_merge_into_two_runs() {
+    fn every_colour_of_the_default_grid_is_a_few_long_runs() {
         let plan = colour_plan(40, 53);
-        let flags_at = match plan.sweeps.iter().find(|s| s.stencil == Stencil::BendX) {
-            Some(_) => plan
-                .sweeps
-                .iter()
-                .find_map(|s| match s.kind {
-                    SweepKind::MaskedSkipOnePairs { flags_at, .. } => Some(flags_at),
-                    _ => None,
-                })
-                .expect("a masked bend-x run"),
-            None => unreachable!("40 x 53 has bend-x constraints"),
-        };
-        let bend_x: Vec<SweepKind> = plan
+        // 12 colours; in the layout each is at most 8 runs (4 column classes x 2 row-class pairs), and masked lanes
+        // (row ends) are a small fraction of all lanes.
+        assert!(plan.sweeps.len() <= 12 * 8, "{} runs", plan.sweeps.len());
+        let lanes: u32 = plan
             .sweeps
             .iter()
-            .filter(|s| s.stencil == Stencil::BendX)
-            .map(|s| s.kind)
-            .collect();
-        assert_eq!(
-            bend_x,
-            [
-                SweepKind::SkipOnePairs {
-                    start: 0,
-                    end: 40 * 53
-                },
-                SweepKind::MaskedSkipOnePairs {
-                    start: 2,
-                    end: 40 * 53,
-                    flags_at
-                },
-            ]
-        );
-        // Nine real groups of two pairs per row; the group (38, 40), (39, 41) that would straddle two rows is
-        // off, and the last row's two leftover slots are no group.
-        let on = &plan.pair_flags[flags_at as usize..flags_at as usize + (40 * 53 - 2) / 4];
-        assert_eq!(on.iter().filter(|&&f| f == 1.0).count(), 9 * 53);
-        assert_eq!(on.iter().filter(|&&f| f == 0.0).count(), 52);
-        assert_eq!(on[8..11], [1.0, 0.0, 1.0]);
+            .map(|s| match s.kind {
+                SweepKind::Offset { len, .. } | SweepKind::MaskedOffset { len, .. } => len,
+            })
+            .sum();
+        let masked = plan.pair_flags.iter().filter(|&&f| f == 0.0).count() as u32;
+        assert!(lanes >= 12_000, "{lanes} lanes");
+        assert!(masked * 20 < lanes, "{masked} masked of {lanes} lanes");
+        let shortest = plan
+            .sweeps
+            .iter()
+            .map(|s| match s.kind {
+                SweepKind::Offset { len, .. } | SweepKind::MaskedOffset { len, .. } => len,
+            })
+            .min();
+        assert!(shortest >= Some(100), "shortest run {shortest:?}");
     }
 
     #[test]
