@@ -360,31 +360,29 @@ fn split_runs(v: &mut [f32], start: usize, off: usize, len: usize) -> (&mut [f32
 
 /// One sweep over independent constraints (see [`SweepKind`]).
 fn run_sweep(p: &mut Coords, w: &[f32], flags: &[f32], kind: SweepKind, c: Coeffs) {
-    match kind {
-        SweepKind::Offset { start, off, len } => {
-            let (start, off, len) = (start as usize, off as usize, len as usize);
-            let (xa, xb) = split_runs(&mut p.x, start, off, len);
-            let (ya, yb) = split_runs(&mut p.y, start, off, len);
-            let (za, zb) = split_runs(&mut p.z, start, off, len);
-            let wa = &w[start..start + len];
-            let wb = &w[start + off..start + off + len];
-            sweep_runs(xa, ya, za, wa, xb, yb, zb, wb, c);
-        }
+    let (start, off, len, on) = match kind {
+        SweepKind::Offset { start, off, len } => (start, off, len, None),
         SweepKind::MaskedOffset {
             start,
             off,
             len,
             flags_at,
-        } => {
-            let (start, off, len) = (start as usize, off as usize, len as usize);
-            let (xa, xb) = split_runs(&mut p.x, start, off, len);
-            let (ya, yb) = split_runs(&mut p.y, start, off, len);
-            let (za, zb) = split_runs(&mut p.z, start, off, len);
-            let wa = &w[start..start + len];
-            let wb = &w[start + off..start + off + len];
-            let on = &flags[flags_at as usize..flags_at as usize + len];
-            sweep_masked_runs(xa, ya, za, wa, xb, yb, zb, wb, on, c);
-        }
+        } => (
+            start,
+            off,
+            len,
+            Some(&flags[flags_at as usize..(flags_at + len) as usize]),
+        ),
+    };
+    let (start, off, len) = (start as usize, off as usize, len as usize);
+    let (xa, xb) = split_runs(&mut p.x, start, off, len);
+    let (ya, yb) = split_runs(&mut p.y, start, off, len);
+    let (za, zb) = split_runs(&mut p.z, start, off, len);
+    let wa = &w[start..start + len];
+    let wb = &w[start + off..start + off + len];
+    match on {
+        None => sweep_runs(xa, ya, za, wa, xb, yb, zb, wb, c),
+        Some(on) => sweep_masked_runs(xa, ya, za, wa, xb, yb, zb, wb, on, c),
     }
 }
 
@@ -579,7 +577,8 @@ impl Solver {
     fn prepare(&mut self, mesh: &ClothMesh) {
         let spec = mesh.spec();
         let grid = (spec.n_x, spec.n_y);
-        if self.grid != grid || self.plan.sweeps.is_empty() {
+        // (A grid without constraints has an empty plan but still a layout, so test the layout.)
+        if self.grid != grid || self.plan.slot_of_vertex.is_empty() {
             self.plan = colour_plan(grid.0, grid.1);
             self.grid = grid;
         }
