@@ -6,6 +6,8 @@
 //! - [`GridSpec`] and [`ClothMesh`]: the static topology (rest positions, triangles, distance constraints for
 //!   stretch, shear and skip-one bending, lumped vertex mass);
 //! - [`ClothState`]: positions and velocities, cloned to snapshot or reset;
+//! - diagnostics of a state against its mesh ([`ClothMesh::edge_strain`], [`ClothMesh::elastic_energy_j`],
+//!   [`ClothState::kinetic_energy_j`], [`ClothState::max_speed_m_s`], ...) and of a failed step ([`Divergence`]);
 //! - [`CollisionWorld`]: the static colliders with a broad phase built once;
 //! - [`Gripper`]: the kinematic sphere and its grasped vertices;
 //! - [`step`] / [`Solver::step`]: advance a state by one control step in N substeps (coloured, SIMD-friendly
@@ -32,6 +34,7 @@
 #![forbid(unsafe_code)]
 
 pub mod collide;
+mod diagnostics;
 mod gripper;
 mod mesh;
 mod params;
@@ -44,10 +47,11 @@ pub use collide::{
     BROAD_PHASE_CELL_M, BROAD_PHASE_SLACK_M, BoxCollider, CollisionWorld, Plane,
     capsule_closest_surface_point, capsule_signed_distance_m,
 };
+pub use diagnostics::{Divergence, DivergenceReason};
 pub use glam::Vec3;
 pub use gripper::Gripper;
 pub use mesh::{ClothMesh, ConstraintFamily, GridSpec, MeshError};
 pub use params::{ClothParams, ParamsError};
 pub use parry3d::shape::Capsule;
-pub use solver::{Divergence, DivergenceReason, Solver, StepStats, simd_target, step};
+pub use solver::{Solver, StepStats, simd_target, step};
 pub use state::ClothState;

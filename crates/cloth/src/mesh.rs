@@ -13,7 +13,6 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::params::{ClothParams, ParamsError};
-use crate::state::ClothState;
 
 /// Grid resolution and size of the flat blanket.
 ///
@@ -304,49 +303,6 @@ impl ClothMesh {
         &self.structural_rest_m
     }
 
-    /// Engineering strain (l - l0) / l0 of every structural edge in `state`, parallel to
-    /// [`ClothMesh::structural_edges`].
-    pub fn edge_strain(&self, state: &ClothState) -> Vec<f32> {
-        assert_eq!(
-            state.positions.len(),
-            self.n_vertices(),
-            "state does not belong to this mesh"
-        );
-        self.structural_edges
-            .iter()
-            .zip(&self.structural_rest_m)
-            .map(|(&[a, b], &l0)| {
-                let l = (state.positions[a as usize] - state.positions[b as usize]).length();
-                (l - l0) / l0
-            })
-            .collect()
-    }
-
-    /// Largest structural edge strain in `state` (0 for a mesh without structural edges).
-    pub fn max_edge_strain(&self, state: &ClothState) -> f32 {
-        self.edge_strain(state).into_iter().fold(0.0, f32::max)
-    }
-
-    /// Elastic energy in J stored in all distance constraints: sum of C^2 / (2 alpha) over the families with
-    /// alpha > 0 (XPBD's compliant potential, Macklin et al. 2016 eq. 2 with K^-1 = alpha). Families with alpha = 0
-    /// are rigid and contribute nothing.
-    pub fn elastic_energy_j(&self, state: &ClothState, params: &ClothParams) -> f64 {
-        let mut energy = 0.0f64;
-        for (family, range) in ConstraintFamily::ALL.iter().zip(&self.family_ranges) {
-            let alpha = family.compliance_m_per_n(params) as f64;
-            if alpha <= 0.0 {
-                continue;
-            }
-            for c in &self.constraints[range.clone()] {
-                let l =
-                    (state.positions[c.i as usize] - state.positions[c.j as usize]).length() as f64;
-                let stretch = l - c.rest_m as f64;
-                energy += stretch * stretch / (2.0 * alpha);
-            }
-        }
-        energy
-    }
-
     /// Number of distance constraints of `family`.
     pub fn constraint_count(&self, family: ConstraintFamily) -> usize {
         self.family_ranges[family as usize].len()
@@ -441,14 +397,6 @@ mod tests {
             start += size;
         }
         assert_eq!(start, m.structural_edges().len());
-    }
-
-    #[test]
-    fn flat_mesh_has_zero_strain_and_zero_elastic_energy() {
-        let m = default_mesh();
-        let s = ClothState::placed(&m, Vec3::new(0.1, 0.2, 1.5), 0.7);
-        assert!(m.edge_strain(&s).iter().all(|e| e.abs() < 1e-5));
-        assert!(m.elastic_energy_j(&s, &ClothParams::default()) < 1e-8);
     }
 
     #[test]

@@ -11,10 +11,11 @@
 use glam::Vec3;
 
 use crate::collide::{CollisionWorld, resolve_sphere};
+use crate::diagnostics::{Divergence, DivergenceReason};
 use crate::gripper::Gripper;
 use crate::mesh::{ClothMesh, ConstraintFamily};
 use crate::params::ClothParams;
-use crate::solver::{Divergence, DivergenceReason, StepStats};
+use crate::solver::StepStats;
 use crate::state::ClothState;
 
 /// The original scalar solver: array-of-structs positions, the explicit constraint list of [`ClothMesh`] in its

@@ -45,9 +45,9 @@
 
 use glam::Vec3;
 use multiversion::multiversion;
-use thiserror::Error;
 
 use crate::collide::{CapsuleScratch, CollisionWorld, SphereMotion};
+use crate::diagnostics::{Divergence, DivergenceReason};
 use crate::gripper::Gripper;
 use crate::mesh::ClothMesh;
 use crate::params::ClothParams;
@@ -74,38 +74,6 @@ pub struct StepStats {
     pub max_speed_m_s: f32,
     /// Vertex-collider contacts resolved in the last substep (a vertex touching two colliders counts twice).
     pub contacts_last_substep: u32,
-}
-
-/// Why a step was abandoned.
-#[derive(Clone, Copy, Debug, PartialEq, Error)]
-pub enum DivergenceReason {
-    /// A position or velocity became NaN or infinite.
-    #[error("vertex {vertex} has a non-finite position or velocity")]
-    NonFinite {
-        /// The first offending vertex.
-        vertex: u32,
-    },
-    /// A vertex moved faster than `ClothParams::max_speed_m_s`.
-    #[error("vertex {vertex} moves at {speed_m_s} m/s, above the limit {limit_m_s} m/s")]
-    TooFast {
-        /// The fastest vertex.
-        vertex: u32,
-        /// Its speed in m/s.
-        speed_m_s: f32,
-        /// The limit in m/s.
-        limit_m_s: f32,
-    },
-}
-
-/// The simulation diverged in substep `substep` (1-based, within the failing call). The state is left as it was at
-/// the end of that substep; restore a snapshot before continuing.
-#[derive(Clone, Copy, Debug, PartialEq, Error)]
-#[error("cloth diverged in substep {substep}: {reason}")]
-pub struct Divergence {
-    /// 1-based index of the substep in which the divergence was detected.
-    pub substep: u32,
-    /// What went wrong.
-    pub reason: DivergenceReason,
 }
 
 /// The five grid stencils; each is one [`crate::ConstraintFamily`] restricted to one direction.
