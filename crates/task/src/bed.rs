@@ -9,7 +9,7 @@
 use cloth::{BoxCollider, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::ConfigError;
+use crate::error::{ConfigError, positive};
 
 /// The mattress and the floor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,7 +46,7 @@ impl Bed {
             ("bed.top_z_m", self.top_z_m),
             ("bed.thickness_m", self.thickness_m),
         ] {
-            crate::config::positive(name, v)?;
+            positive(name, v)?;
         }
         if self.thickness_m > self.top_z_m {
             return Err(ConfigError::new(

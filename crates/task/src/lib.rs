@@ -19,6 +19,7 @@ mod action;
 mod bed;
 mod config;
 pub mod coverage;
+mod error;
 mod observation;
 pub mod reward;
 mod rollout;
@@ -27,9 +28,9 @@ mod scene;
 pub use action::{ACTION_COMPONENTS, Action, ActionError};
 pub use bed::Bed;
 pub use config::{
-    BlanketConfig, ConfigError, MAX_BLANKET_VERTICES, MAX_SUBSTEPS, PhysicsConfig, RolloutConfig,
-    TaskConfig,
+    BlanketConfig, MAX_BLANKET_VERTICES, MAX_SUBSTEPS, PhysicsConfig, RolloutConfig, TaskConfig,
 };
+pub use error::ConfigError;
 pub use observation::{OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 pub use reward::{Counts, Metrics, Normalisation, Reward, RewardConfig};
 pub use rollout::{

@@ -18,7 +18,7 @@
 use human::PointClass;
 use serde::{Deserialize, Serialize};
 
-use crate::ConfigError;
+use crate::error::{ConfigError, non_negative, positive};
 
 /// How the non-target penalty is normalised.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -85,8 +85,8 @@ impl Default for RewardConfig {
 impl RewardConfig {
     /// Checks that the radius and pull threshold are positive and every weight finite and non-negative.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        crate::config::positive("reward.cover_radius_m", self.cover_radius_m)?;
-        crate::config::positive("reward.max_pull_m", self.max_pull_m)?;
+        positive("reward.cover_radius_m", self.cover_radius_m)?;
+        positive("reward.max_pull_m", self.max_pull_m)?;
         for (name, v) in [
             ("reward.uncover_target_weight", self.uncover_target_weight),
             (
@@ -96,7 +96,7 @@ impl RewardConfig {
             ("reward.cover_head_weight", self.cover_head_weight),
             ("reward.distance_penalty", self.distance_penalty),
         ] {
-            crate::config::non_negative(name, v)?;
+            non_negative(name, v)?;
         }
         Ok(())
     }
