@@ -1,0 +1,67 @@
+"""bedding: the "Bodies Uncovered" bedding-manipulation task over a fast Rust simulator.
+
+A robot grasps a blanket lying over a person in bed at one point, pulls it in a straight line and lets go; the
+body points left uncovered are scored. This package offers
+
+- a Gymnasium environment, registered on import as ``bedding/BeddingManipulation-v0``
+  (:class:`bedding.env.BeddingEnv`), and a native vector environment
+  (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``, :class:`bedding.vector.BeddingVectorEnv`);
+- the lower-level API: :class:`Config`, :class:`Scene` (built from a seed exactly as ``bedding sim --seed S``),
+  :meth:`Scene.rollout` / :meth:`Scene.rollout_batch`, :class:`Rollout`, :func:`build_scenes`,
+  :func:`rollout_pairs` and :class:`ThreadPool`.
+
+Bad input raises :class:`ValueError` (or :class:`OSError` for a file) with the command line's one-line message.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from bedding._native import (
+    OBSERVATION_LEN,
+    Config,
+    Rollout,
+    Scene,
+    ThreadPool,
+    __version__,
+    build_scenes,
+    observation_names,
+    rollout_pairs,
+    target_name,
+    target_names,
+)
+from bedding.config import make_config
+
+ENV_ID = "bedding/BeddingManipulation-v0"
+"""The Gymnasium id of the environment."""
+
+__all__ = [
+    "ENV_ID",
+    "OBSERVATION_LEN",
+    "Config",
+    "Rollout",
+    "Scene",
+    "ThreadPool",
+    "__version__",
+    "build_scenes",
+    "make_config",
+    "observation_names",
+    "rollout_pairs",
+    "target_name",
+    "target_names",
+]
+
+
+def _register() -> None:
+    """Registers ``bedding/BeddingManipulation-v0`` (once; importing the package twice is harmless)."""
+    if ENV_ID in gymnasium.registry:
+        return
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="bedding.env:BeddingEnv",
+        vector_entry_point="bedding.vector:BeddingVectorEnv",
+        nondeterministic=False,
+    )
+
+
+_register()

@@ -1,0 +1,161 @@
+"""Type stubs of the native core ``bedding._native`` (PyO3)."""
+
+from os import PathLike
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+OBSERVATION_LEN: int
+__version__: str
+
+def target_names() -> list[str]:
+    """The names of the 16 targets, in code order 0-15."""
+
+def target_name(target: str | int) -> str:
+    """The canonical name of a target given by name, alias or code (ValueError otherwise)."""
+
+def observation_names() -> list[str]:
+    """The names of the 12 observation components, in order."""
+
+@final
+class Config:
+    """The whole configuration of ``bedding`` (immutable)."""
+
+    @staticmethod
+    def default() -> Config:
+        """The built-in defaults (what ``bedding config`` prints)."""
+    @staticmethod
+    def load(path: str | PathLike[str]) -> Config:
+        """Reads a TOML file over the defaults (OSError if unreadable, ValueError if invalid)."""
+    @staticmethod
+    def from_json(text: str) -> Config:
+        """Reads the JSON text of a dict with the same keys and tables as the TOML file."""
+    def to_toml(self) -> str:
+        """The configuration as TOML text, in the format of ``bedding config``."""
+    @property
+    def seed(self) -> int:
+        """The master seed."""
+    @property
+    def target(self) -> str:
+        """The target's name."""
+    @property
+    def bed_half_extent_m(self) -> tuple[float, float]:
+        """Half the mattress's width and length, metres."""
+    def with_overrides(
+        self,
+        *,
+        target: str | int | None = None,
+        seed: int | None = None,
+        substeps: int | None = None,
+    ) -> Config:
+        """A validated copy with the target, the master seed and the substeps replaced where given."""
+
+@final
+class ThreadPool:
+    """A private pool of worker threads for parallel scene builds and rollouts."""
+
+    def __init__(self, num_threads: int) -> None: ...
+    @property
+    def num_threads(self) -> int:
+        """The number of threads."""
+
+@final
+class Scene:
+    """A settled body with the dropped blanket, built exactly as ``bedding sim --seed S`` builds it."""
+
+    @staticmethod
+    def build(
+        config: Config,
+        seed: int,
+        *,
+        pose: str = "random",
+        vary_blanket: bool = False,
+        vary_body: bool = False,
+    ) -> Scene:
+        """Builds the scene of ``bedding sim --seed seed`` (GIL released)."""
+    @property
+    def seed(self) -> int: ...
+    @property
+    def target(self) -> str: ...
+    @property
+    def pose(self) -> str: ...
+    @property
+    def vary_blanket(self) -> bool: ...
+    @property
+    def vary_body(self) -> bool: ...
+    @property
+    def observation(self) -> npt.NDArray[np.float32]:
+        """The 12-number pose observation."""
+    @property
+    def blanket_vertices(self) -> npt.NDArray[np.float32]:
+        """The settled blanket's vertices, metres (V x 3)."""
+    @property
+    def triangles(self) -> npt.NDArray[np.uint32]:
+        """The blanket's triangles (T x 3 vertex indices)."""
+    @property
+    def body_points(self) -> npt.NDArray[np.float32]:
+        """The body points, metres (P x 3)."""
+    @property
+    def point_classes(self) -> npt.NDArray[np.uint8]:
+        """0 target, 1 non-target, 2 head, per body point."""
+    @property
+    def covered(self) -> npt.NDArray[np.bool_]:
+        """Which body points the settled blanket covers."""
+    @property
+    def capsules(self) -> npt.NDArray[np.float32]:
+        """The body's capsules (C x 7: end a xyz, end b xyz, radius; metres)."""
+    @property
+    def counts(self) -> dict[str, int]:
+        """The scored point sets after pruning."""
+    @property
+    def drop_steps(self) -> int: ...
+    def rollout(self, action: npt.ArrayLike) -> Rollout:
+        """Rolls out one action (gx, gy, rx, ry), each in [-1, 1]."""
+    def rollout_batch(
+        self, actions: npt.ArrayLike, *, pool: ThreadPool | None = None
+    ) -> list[Rollout]:
+        """Rolls out every row of an N x 4 array in parallel."""
+    def picture(self) -> npt.NDArray[np.uint8]:
+        """The settled scene as an H x W x 3 picture."""
+
+@final
+class Rollout:
+    """One rollout's result."""
+
+    @property
+    def reward(self) -> float:
+        """``reward.total`` of ``bedding sim --json`` (a float32, widened)."""
+    @property
+    def action(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def outcome(self) -> str:
+        """"completed" or "diverged"."""
+    @property
+    def blanket_vertices(self) -> npt.NDArray[np.float32]:
+        """The blanket's vertices after the rollout, metres (V x 3)."""
+    @property
+    def covered(self) -> npt.NDArray[np.bool_]:
+        """Which body points the blanket covers after the rollout."""
+    @property
+    def scene(self) -> Scene: ...
+    def info(self) -> dict[str, Any]:
+        """Reward terms, counts, TP/FP/FN/F1, outcome and divergence, clipped, grasp and release (metres)."""
+    def picture(self) -> npt.NDArray[np.uint8]:
+        """The before/after picture of ``bedding sim --png`` (H x W x 3)."""
+
+def build_scenes(
+    config: Config,
+    seeds: list[int],
+    *,
+    pose: str = "random",
+    vary_blanket: bool = False,
+    vary_body: bool = False,
+    pool: ThreadPool | None = None,
+) -> list[Scene]:
+    """Builds one scene per seed in parallel (GIL released)."""
+
+def rollout_pairs(
+    scenes: list[Scene], actions: npt.ArrayLike, *, pool: ThreadPool | None = None
+) -> list[Rollout]:
+    """Rolls out actions[i] on scenes[i] in parallel (GIL released)."""

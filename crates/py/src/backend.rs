@@ -1,0 +1,189 @@
+//! Every use of the `cli` crate by the Python package, in one place: the configuration (defaults, TOML file,
+//! validation, the task part), the target parser's message and the before/after picture.
+//!
+//! The command line's product logic is moving to a library crate; when it has, only this file changes (the rest of
+//! the package sees [`Settings`], [`parse_target`], [`task_config`] and [`picture_rgb`]).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use cli::config::Config;
+use cli::render::{PointState, RolloutPicture, render_rollout_png};
+use human::{PointClass, Target};
+use task::{Outcome, Rollout, Scene, TaskConfig};
+
+/// The whole configuration of the program, as `bedding --config FILE` reads it.
+pub type Settings = Config;
+
+/// The built-in defaults (what `bedding config` prints).
+pub fn default_settings() -> Settings {
+    Config::default()
+}
+
+/// Reads a TOML file over the defaults, with the command line's messages (`cannot read config PATH: ...`,
+/// `config PATH (line N): ...`).
+pub fn load_settings(path: &Path) -> Result<Settings> {
+    Config::load(path)
+}
+
+/// Reads the JSON text of a Python dict with the same keys as the TOML file (missing keys keep their defaults,
+/// unknown keys are errors).
+pub fn settings_from_json(text: &str) -> Result<Settings> {
+    serde_json::from_str::<Config>(text).map_err(|e| {
+        // serde_json appends " at line L column C" of the generated JSON, which means nothing to the caller.
+        let message = e.to_string();
+        let message = match message.rfind(" at line ") {
+            Some(at) => message[..at].to_string(),
+            None => message,
+        };
+        anyhow::anyhow!("config: {message}")
+    })
+}
+
+/// The configuration as TOML text (the serialiser `bedding config` uses).
+pub fn settings_toml(settings: &Settings) -> Result<String> {
+    toml::to_string_pretty(settings).context("serialising the config")
+}
+
+/// The master seed of the configuration.
+pub fn settings_seed(settings: &Settings) -> u64 {
+    settings.seed
+}
+
+/// Sets the master seed (`--seed`).
+pub fn set_settings_seed(settings: &mut Settings, seed: u64) {
+    settings.seed = seed;
+}
+
+/// The target of the configuration.
+pub fn settings_target(settings: &Settings) -> Target {
+    settings.target
+}
+
+/// Sets the target (`--target`).
+pub fn set_settings_target(settings: &mut Settings, target: Target) {
+    settings.target = target;
+}
+
+/// Sets `physics.substeps` (`bedding sim --substeps`).
+pub fn set_settings_substeps(settings: &mut Settings, substeps: u32) {
+    settings.physics.substeps = substeps;
+}
+
+/// Validates the configuration with the command line's message (`invalid config: ...`).
+pub fn validate_settings(settings: &Settings) -> Result<()> {
+    settings.validate()
+}
+
+/// The task part of the configuration, as `bedding sim` passes it to `Scene::build`.
+pub fn task_config(settings: &Settings) -> TaskConfig {
+    settings.task()
+}
+
+/// Parses a target name, alias or code 0-15 with the command line's message (`--target: ...`).
+pub fn parse_target(text: &str) -> Result<Target> {
+    text.parse::<Target>()
+        .map_err(|e| anyhow::anyhow!("--target: {e}"))
+}
+
+fn point_state(class: PointClass, covered: bool) -> PointState {
+    match (class, covered) {
+        (PointClass::Head, false) => PointState::Head,
+        (PointClass::Head, true) => PointState::HeadCovered,
+        (PointClass::Target, false) => PointState::TargetUncovered,
+        (PointClass::Target, true) => PointState::TargetCovered,
+        (PointClass::NonTarget, false) => PointState::NonTargetUncovered,
+        (PointClass::NonTarget, true) => PointState::NonTargetCovered,
+    }
+}
+
+/// The before/after picture of `bedding sim --png` as a `height x width x 3` RGB buffer, row-major; with no
+/// rollout (after a reset), both halves show the settled scene and the caption says so.
+pub fn picture_rgb(scene: &Scene, rollout: Option<&Rollout>) -> Result<(usize, usize, Vec<u8>)> {
+    let before: Vec<[f32; 3]> = scene.cloth.positions.iter().map(|p| p.to_array()).collect();
+    let after: Vec<[f32; 3]> = match rollout {
+        Some(r) => r.cloth.positions.iter().map(|p| p.to_array()).collect(),
+        None => before.clone(),
+    };
+    let capsules: Vec<([f32; 3], [f32; 3], f32)> = scene
+        .body
+        .capsules()
+        .iter()
+        .map(|(_, c)| (c.segment.a.to_array(), c.segment.b.to_array(), c.radius))
+        .collect();
+    let points: Vec<[f32; 3]> = scene
+        .points
+        .positions
+        .iter()
+        .map(|p| p.to_array())
+        .collect();
+    let states = |covered: &[bool]| -> Vec<PointState> {
+        scene
+            .classes
+            .iter()
+            .zip(covered)
+            .map(|(&c, &v)| point_state(c, v))
+            .collect()
+    };
+    let states_before = states(&scene.covered);
+    let states_after = states(rollout.map_or(&scene.covered, |r| &r.covered));
+    let bed = &scene.config.bed;
+    let (grasp_m, release_m, title, caption) = match rollout {
+        Some(r) => (
+            r.grasped_vertex_m,
+            r.release_m,
+            format!(
+                "target: {}   seed {}   action {}",
+                scene.spec.target, scene.seed, r.action
+            ),
+            format!(
+                "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
+                r.reward.total,
+                r.reward.uncover_target,
+                r.reward.uncover_nontarget,
+                r.reward.cover_head,
+                r.reward.distance,
+                r.metrics.f1,
+                if matches!(r.outcome, Outcome::Completed) {
+                    ""
+                } else {
+                    "   DIVERGED"
+                }
+            ),
+        ),
+        None => (
+            [0.0, 0.0],
+            [0.0, 0.0],
+            format!(
+                "target: {}   seed {}   no action yet",
+                scene.spec.target, scene.seed
+            ),
+            "the settled scene (reset); step() takes the action".to_string(),
+        ),
+    };
+    let picture = RolloutPicture {
+        bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
+        mattress_top_z_m: bed.top_z_m,
+        triangles: scene.mesh.triangles(),
+        blanket_before: &before,
+        blanket_after: &after,
+        body_capsules: &capsules,
+        points: &points,
+        states_before: &states_before,
+        states_after: &states_after,
+        grasp_m,
+        release_m,
+        title,
+        caption,
+    };
+    let png = render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let pixmap = tiny_skia::Pixmap::decode_png(&png).context("decoding the rendered picture")?;
+    let (width, height) = (pixmap.width() as usize, pixmap.height() as usize);
+    // The picture is opaque (a filled background), so premultiplied RGBA is plain RGBA: drop the alpha.
+    let rgb: Vec<u8> = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|px| [px[0], px[1], px[2]])
+        .collect();
+    Ok((height, width, rgb))
+}
