@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+
 def load_scene(directory):
     """The `bedding export` scene.json as a dict with numpy arrays for the big lists."""
     with open(os.path.join(directory, "scene.json")) as f:
@@ -39,8 +40,19 @@ def covered(points, vertices, radius_m):
 
 def counts(classes, covered_initial, covered_final, prune=True):
     """task::reward::count: the scored point sets and what the action changed (reference.md 7.2)."""
-    c = {k: 0 for k in ("target_total", "target_uncovered", "nontarget_total", "nontarget_uncovered",
-                        "head_total", "head_covered", "nontarget_pruned", "head_pruned")}
+    c = {
+        k: 0
+        for k in (
+            "target_total",
+            "target_uncovered",
+            "nontarget_total",
+            "nontarget_uncovered",
+            "head_total",
+            "head_covered",
+            "nontarget_pruned",
+            "head_pruned",
+        )
+    }
     for cls, ci, cf in zip(classes, covered_initial, covered_final):
         if cls == "target":
             c["target_total"] += 1
@@ -121,10 +133,12 @@ def rollout_result(action, anchors, nearest_m, steps, clock, covered_initial, co
         "scene_cpu_s": clock.cpu["build"] + clock.cpu["drop"],
     }
     record.update(extra)
-    record.update({
-        "covered_after_drop": int(covered_initial.sum()),
-        "covered_final": int(covered_final.sum()),
-        "counts": counts_,
-        "finite": bool(np.isfinite(final).all()),
-    })
+    record.update(
+        {
+            "covered_after_drop": int(covered_initial.sum()),
+            "covered_final": int(covered_final.sum()),
+            "counts": counts_,
+            "finite": bool(np.isfinite(final).all()),
+        }
+    )
     return record

@@ -27,9 +27,10 @@ import peer_venv  # noqa: E402
 MUJOCO_VERSION = "3.17.0"
 peer_venv.ensure_venv([f"mujoco=={MUJOCO_VERSION}"], "mujoco")
 
-import common  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
+import common  # noqa: E402
 
 # Time stepping. The schedule is defined per 10 ms control step (reference.md 1.1); MuJoCo steps 2 ms, i.e. 5 steps
 # per control step. Integrator "discrete" (added in 3.13): constraints, damping and the flex shell's bending stiffness
@@ -114,7 +115,7 @@ def build_mjcf(scene, fp, timestep_s):
     ]
     for k, cap in enumerate(scene["capsules"]):
         a, c = np.array(cap["a_m"]), np.array(cap["b_m"])
-        name = f'{cap["part"]}-{k}'
+        name = f"{cap['part']}-{k}"
         if np.linalg.norm(c - a) < 1e-6:
             geoms.append(f'<geom name="{name}" type="sphere" pos="{fmt(a)}" size="{cap["radius_m"]:.7g}"/>')
         else:
@@ -302,7 +303,8 @@ def main():
     ap.add_argument(
         "--settle-to-rest",
         action="store_true",
-        help="instead of --drop-steps use ours' rule: 1 s drop, then on until the RMS speed < 1 cm/s (at most 2 s more)",
+        help="instead of --drop-steps use ours' rule: 1 s drop, then on until the RMS speed < 1 cm/s "
+        "(at most 2 s more)",
     )
     ap.add_argument("--timestep-s", type=float, default=TIMESTEP_S, help="MuJoCo step (default 0.002 = 5 per 10 ms)")
     ap.add_argument("--selfcollide", default="none", help="flex self-collision: none (as ours) or auto/bvh/sap/narrow")
@@ -310,7 +312,9 @@ def main():
     args = ap.parse_args()
     scene = common.load_scene(args.scene_dir)
     fp = flex_params(scene, args.selfcollide)
-    world, scene_clock, drop_steps, state = build_and_drop(scene, fp, None if args.settle_to_rest else args.drop_steps, args.timestep_s)
+    world, scene_clock, drop_steps, state = build_and_drop(
+        scene, fp, None if args.settle_to_rest else args.drop_steps, args.timestep_s
+    )
     results = []
     for i in [int(s) for s in args.actions.split(",") if s]:
         r = run_action(scene, world, scene_clock, drop_steps, state, scene["actions"][i])

@@ -20,9 +20,10 @@ import peer_venv  # noqa: E402
 
 peer_venv.ensure_venv(["pybullet==3.2.7", "numpy"], "pybullet")
 
-import common  # noqa: E402
 import numpy as np  # noqa: E402
 import pybullet as p  # noqa: E402
+
+import common  # noqa: E402
 
 # reference.md 5.2: one loadSoftBody call, every value explicit.
 SOFT_BODY = dict(

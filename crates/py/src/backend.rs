@@ -1,8 +1,9 @@
 //! Every use of the `cli` crate by the Python package, in one place: the configuration (defaults, TOML file,
-//! validation, the task part), the target parser's message and the before/after picture.
+//! validation, the task part), the target parser's message, the before/after picture, and the model loader
+//! (`bedding act`'s dispatch over `policy`'s two model formats).
 //!
 //! The command line's product logic is moving to a library crate; when it has, only this file changes (the rest of
-//! the package sees [`Settings`], [`parse_target`], [`task_config`] and [`picture_rgb`]).
+//! the package sees [`Settings`], [`parse_target`], [`task_config`], [`picture_rgb`] and [`LoadedPolicy`]).
 
 use std::path::Path;
 
@@ -186,4 +187,75 @@ pub fn picture_rgb(scene: &Scene, rollout: Option<&Rollout>) -> Result<(usize, u
         .flat_map(|px| [px[0], px[1], px[2]])
         .collect();
     Ok((height, width, rgb))
+}
+
+/// A trained policy file of either format: a supervised MLP (`bedding-mlp`) or a PPO actor (`bedding-ppo`).
+pub enum LoadedPolicy {
+    /// A supervised MLP.
+    Mlp(Box<policy::model::Model>),
+    /// A PPO actor.
+    Ppo(Box<policy::ppo::PpoModel>),
+}
+
+/// Reads and checks a model file as `bedding act --model PATH [--target T]` does (same messages); with `target`,
+/// refuses a model of another target.
+pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
+    let bytes =
+        std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
+    let wanted = target.map(parse_target).transpose()?;
+    if !policy::ppo::PpoModel::is_ppo_file(&bytes) {
+        let model = policy::model::Model::from_bytes(&bytes)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        if let Some(t) = wanted {
+            model
+                .check_target(t)
+                .map_err(|e| anyhow::anyhow!("{}: {e} (--target)", path.display()))?;
+        }
+        return Ok(LoadedPolicy::Mlp(Box::new(model)));
+    }
+    let model = policy::ppo::PpoModel::from_bytes(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    if let Some(t) = wanted
+        && model.metadata().target != t
+    {
+        anyhow::bail!(
+            "{}: the model is for target {}, not {t} (--target)",
+            path.display(),
+            model.metadata().target
+        );
+    }
+    Ok(LoadedPolicy::Ppo(Box::new(model)))
+}
+
+impl LoadedPolicy {
+    /// The target the model was trained for.
+    pub fn target(&self) -> Target {
+        match self {
+            LoadedPolicy::Mlp(m) => m.metadata().target,
+            LoadedPolicy::Ppo(m) => m.metadata().target,
+        }
+    }
+
+    /// "mlp" or "ppo".
+    pub fn kind(&self) -> &'static str {
+        match self {
+            LoadedPolicy::Mlp(_) => "mlp",
+            LoadedPolicy::Ppo(_) => "ppo",
+        }
+    }
+
+    /// The action for one observation (checked as `bedding act --obs` checks it): deterministic, or with
+    /// `sample` a PPO draw from a ChaCha8 stream of `seed` (as `bedding --seed S act --sample`).
+    pub fn act(&self, observation: &[f32], sample: bool, seed: u64) -> Result<task::Action> {
+        let observation = policy::model::check_observation(observation)
+            .map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
+        match self {
+            LoadedPolicy::Mlp(_) if sample => {
+                anyhow::bail!("--sample needs a PPO model (an MLP policy is deterministic)")
+            }
+            LoadedPolicy::Mlp(m) => Ok(m.act(&observation)?),
+            LoadedPolicy::Ppo(m) if sample => Ok(m.act_seeded(&observation, seed)?),
+            LoadedPolicy::Ppo(m) => Ok(m.act(&observation)?),
+        }
+    }
 }

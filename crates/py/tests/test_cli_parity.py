@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import sim_json
 
 import bedding
 from bedding.env import BeddingEnv
+from conftest import sim_json
 
 COUNT_KEYS = (
     "target_total",
@@ -79,9 +79,7 @@ def test_a_toml_config_file_builds_the_cli_scene(bedding_bin, tmp_path):
     path = tmp_path / "fast.toml"
     path.write_text("[physics]\nsubsteps = 3\n\n[reward]\ndistance_penalty = 2.0\n")
     action = np.array([0.1, 0.4, -0.2, -0.6], dtype=np.float32)
-    report = sim_json(
-        bedding_bin, "--config", str(path), "--seed", "7", "sim", "--action", "0.1,0.4,-0.2,-0.6"
-    )
+    report = sim_json(bedding_bin, "--config", str(path), "--seed", "7", "sim", "--action", "0.1,0.4,-0.2,-0.6")
     env = BeddingEnv(config=path)
     env.reset(seed=7)
     _, reward, _, _, info = env.step(action)

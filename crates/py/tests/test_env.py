@@ -50,7 +50,18 @@ def test_an_episode_is_one_step_and_info_carries_the_breakdown():
     np.testing.assert_array_equal(obs, obs2)
     assert isinstance(reward, float)
     assert reward == info["reward"]["total"]
-    for key in ("counts", "tp", "fp", "fn", "f1", "outcome", "diverged", "clipped", "grasp_m", "release_m"):
+    for key in (
+        "counts",
+        "tp",
+        "fp",
+        "fn",
+        "f1",
+        "outcome",
+        "diverged",
+        "clipped",
+        "grasp_m",
+        "release_m",
+    ):
         assert key in info, key
     assert info["outcome"] == "completed" and info["diverged"] is None
     assert info["grasp_m"].shape == (2,)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import cli_error
 
 import bedding
 from bedding.env import BeddingEnv
+from conftest import cli_error
 
 
 def _message(excinfo: pytest.ExceptionInfo) -> str:

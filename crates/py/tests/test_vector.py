@@ -36,9 +36,7 @@ def _singles(kwargs: dict, steps: int):
 
 
 def test_make_vec_returns_the_native_vector_env():
-    envs = gym.make_vec(
-        bedding.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", num_threads=1
-    )
+    envs = gym.make_vec(bedding.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", num_threads=1)
     assert isinstance(envs, VectorEnv)
     assert isinstance(envs.unwrapped, BeddingVectorEnv)
     assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP

@@ -8,7 +8,8 @@ body points left uncovered are scored. This package offers
   (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``, :class:`bedding.vector.BeddingVectorEnv`);
 - the lower-level API: :class:`Config`, :class:`Scene` (built from a seed exactly as ``bedding sim --seed S``),
   :meth:`Scene.rollout` / :meth:`Scene.rollout_batch`, :class:`Rollout`, :func:`build_scenes`,
-  :func:`rollout_pairs` and :class:`ThreadPool`.
+  :func:`rollout_pairs` and :class:`ThreadPool`;
+- :func:`load_policy`: a model file of ``bedding train`` and its actions (``bedding act``).
 
 Bad input raises :class:`ValueError` (or :class:`OSError` for a file) with the command line's one-line message.
 """
@@ -20,11 +21,13 @@ import gymnasium
 from bedding._native import (
     OBSERVATION_LEN,
     Config,
+    Policy,
     Rollout,
     Scene,
     ThreadPool,
     __version__,
     build_scenes,
+    load_policy,
     observation_names,
     rollout_pairs,
     target_name,
@@ -39,11 +42,13 @@ __all__ = [
     "ENV_ID",
     "OBSERVATION_LEN",
     "Config",
+    "Policy",
     "Rollout",
     "Scene",
     "ThreadPool",
     "__version__",
     "build_scenes",
+    "load_policy",
     "make_config",
     "observation_names",
     "rollout_pairs",

@@ -112,9 +112,7 @@ class Scene:
     def drop_steps(self) -> int: ...
     def rollout(self, action: npt.ArrayLike) -> Rollout:
         """Rolls out one action (gx, gy, rx, ry), each in [-1, 1]."""
-    def rollout_batch(
-        self, actions: npt.ArrayLike, *, pool: ThreadPool | None = None
-    ) -> list[Rollout]:
+    def rollout_batch(self, actions: npt.ArrayLike, *, pool: ThreadPool | None = None) -> list[Rollout]:
         """Rolls out every row of an N x 4 array in parallel."""
     def picture(self) -> npt.NDArray[np.uint8]:
         """The settled scene as an H x W x 3 picture."""
@@ -130,7 +128,7 @@ class Rollout:
     def action(self) -> npt.NDArray[np.float32]: ...
     @property
     def outcome(self) -> str:
-        """"completed" or "diverged"."""
+        """ "completed" or "diverged"."""
     @property
     def blanket_vertices(self) -> npt.NDArray[np.float32]:
         """The blanket's vertices after the rollout, metres (V x 3)."""
@@ -155,7 +153,20 @@ def build_scenes(
 ) -> list[Scene]:
     """Builds one scene per seed in parallel (GIL released)."""
 
-def rollout_pairs(
-    scenes: list[Scene], actions: npt.ArrayLike, *, pool: ThreadPool | None = None
-) -> list[Rollout]:
+def rollout_pairs(scenes: list[Scene], actions: npt.ArrayLike, *, pool: ThreadPool | None = None) -> list[Rollout]:
     """Rolls out actions[i] on scenes[i] in parallel (GIL released)."""
+
+@final
+class Policy:
+    """A trained model file of ``bedding train`` (supervised MLP or PPO)."""
+
+    @property
+    def target(self) -> str: ...
+    @property
+    def kind(self) -> str:
+        """ "mlp" or "ppo"."""
+    def act(self, observation: npt.ArrayLike, *, sample: bool = False, seed: int = 1) -> npt.NDArray[np.float32]:
+        """The action for a 12-number observation (``bedding act``)."""
+
+def load_policy(path: str | PathLike[str], *, target: str | None = None) -> Policy:
+    """Reads a model file (OSError if unreadable, ValueError if invalid or of another target)."""

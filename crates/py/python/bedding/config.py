@@ -51,9 +51,7 @@ def make_config(
     elif isinstance(config, Mapping):
         base = Config.from_json(json.dumps(_plain(config, "")))
     else:
-        raise TypeError(
-            f"config must be a TOML path, a dict or a bedding.Config, not {type(config).__name__}"
-        )
+        raise TypeError(f"config must be a TOML path, a dict or a bedding.Config, not {type(config).__name__}")
     if target is None and seed is None and substeps is None:
         return base
     return base.with_overrides(target=target, seed=seed, substeps=substeps)

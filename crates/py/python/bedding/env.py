@@ -20,9 +20,7 @@ from bedding.spaces import action_space, draw_scene_seed, observation_space
 
 def _check_render_mode(render_mode: str | None, modes: list[str]) -> None:
     if render_mode is not None and render_mode not in modes:
-        raise ValueError(
-            f"render_mode: invalid value {render_mode!r} (possible values: {', '.join(modes)})"
-        )
+        raise ValueError(f"render_mode: invalid value {render_mode!r} (possible values: {', '.join(modes)})")
 
 
 class BeddingEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -111,7 +109,13 @@ class BeddingEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._scene is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         self._rollout = self._scene.rollout(np.asarray(action, dtype=np.float32))
-        return self._scene.observation, float(self._rollout.reward), True, False, self._rollout.info()
+        return (
+            self._scene.observation,
+            float(self._rollout.reward),
+            True,
+            False,
+            self._rollout.info(),
+        )
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """The before/after picture of the last step (the settled scene after a reset), H x W x 3 uint8."""

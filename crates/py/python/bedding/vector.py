@@ -136,18 +136,14 @@ class BeddingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         obs = np.stack([s.observation for s in self._scenes])
         return obs, self._reset_infos(self._scenes)
 
-    def step(
-        self, actions: Any
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Rolls out ``actions[i]`` in sub-environment i (all in parallel), then resets every one of them (each
         draws its next scene seed from its own ``np_random``)."""
         if self._scenes is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         actions = np.asarray(actions, dtype=np.float32)
         if actions.shape != (self.num_envs, 4):
-            raise ValueError(
-                f"actions: expected shape ({self.num_envs}, 4), got {tuple(actions.shape)}"
-            )
+            raise ValueError(f"actions: expected shape ({self.num_envs}, 4), got {tuple(actions.shape)}")
         scenes = self._scenes
         rollouts = rollout_pairs(scenes, actions, pool=self.pool)
         rewards = np.array([r.reward for r in rollouts], dtype=np.float64)
