@@ -4,7 +4,7 @@
 //! - [`scene`]: `Scene`, built from a seed exactly as `bedding sim --seed S` builds it, with its arrays;
 //! - [`rollout`]: `Rollout`, one action's result, and the parallel rollout of many;
 //! - [`parallel`]: `ThreadPool`, a private rayon pool;
-//! - [`policy`]: `Policy`, a trained model file and its actions (`load_policy`);
+//! - [`trained_policy`]: `Policy`, a trained model file and its actions (`load_policy`);
 //! - [`errors`]: bad input as `ValueError` / `OSError` with the command line's one-line message, panics as
 //!   `RuntimeError`;
 //! - [`backend`]: every use of the `cli` crate.
@@ -18,7 +18,7 @@ pub mod backend;
 pub mod config;
 pub mod errors;
 pub mod parallel;
-pub mod policy;
+pub mod trained_policy;
 pub mod rollout;
 pub mod scene;
 
@@ -50,8 +50,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::PyScene>()?;
     m.add_class::<rollout::PyRollout>()?;
     m.add_class::<parallel::PyThreadPool>()?;
-    m.add_class::<policy::PyPolicy>()?;
-    m.add_function(wrap_pyfunction!(policy::load_policy, m)?)?;
+    m.add_class::<trained_policy::PyPolicy>()?;
+    m.add_function(wrap_pyfunction!(trained_policy::load_policy, m)?)?;
     m.add_function(wrap_pyfunction!(scene::build_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(target_names, m)?)?;
