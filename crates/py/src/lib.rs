@@ -18,9 +18,9 @@ pub mod backend;
 pub mod config;
 pub mod errors;
 pub mod parallel;
-pub mod trained_policy;
 pub mod rollout;
 pub mod scene;
+pub mod trained_policy;
 
 use pyo3::prelude::*;
 

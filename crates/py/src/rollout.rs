@@ -22,10 +22,12 @@ pub fn parse_action(action: &Bound<'_, PyAny>) -> PyResult<Action> {
             .call_method0("tolist")?
             .extract()
     })?;
-    let unit: [f32; 4] = values
-        .as_slice()
-        .try_into()
-        .map_err(|_| value_error(format!("--action: {}", task::ActionError::WrongCount(values.len()))))?;
+    let unit: [f32; 4] = values.as_slice().try_into().map_err(|_| {
+        value_error(format!(
+            "--action: {}",
+            task::ActionError::WrongCount(values.len())
+        ))
+    })?;
     Action::new(unit).map_err(|e| value_error(format!("--action: {e}")))
 }
 
@@ -222,7 +224,10 @@ impl PyRollout {
         }
         d.set_item("clipped", r.clipped)?;
         d.set_item("grasp_m", PyArray1::from_slice(py, &r.grasp_m))?;
-        d.set_item("grasped_vertex_m", PyArray1::from_slice(py, &r.grasped_vertex_m))?;
+        d.set_item(
+            "grasped_vertex_m",
+            PyArray1::from_slice(py, &r.grasped_vertex_m),
+        )?;
         d.set_item("release_m", PyArray1::from_slice(py, &r.release_m))?;
         d.set_item("nearest_vertex_m", r.nearest_vertex_m)?;
         let steps = PyDict::new(py);

@@ -16,7 +16,7 @@ use crate::errors::{catch, to_py, value_error};
 use crate::parallel::{PyThreadPool, run_in};
 use crate::rollout::{PyRollout, counts_dict, parse_action, parse_actions, rollout_many};
 
-/// Class codes of [`Scene.point_classes`]: 0 target, 1 non-target, 2 head.
+/// Class codes of `Scene.point_classes`: 0 target, 1 non-target, 2 head.
 pub fn class_code(class: PointClass) -> u8 {
     match class {
         PointClass::Target => 0,
@@ -45,7 +45,12 @@ pub fn parse_pose(pose: &str) -> PyResult<PoseMode> {
 }
 
 /// The spec `bedding sim` builds from its flags.
-pub fn scene_spec(config: &PyConfig, pose: PoseMode, vary_blanket: bool, vary_body: bool) -> SceneSpec {
+pub fn scene_spec(
+    config: &PyConfig,
+    pose: PoseMode,
+    vary_blanket: bool,
+    vary_body: bool,
+) -> SceneSpec {
     SceneSpec {
         target: backend::settings_target(&config.settings),
         pose,
@@ -56,7 +61,11 @@ pub fn scene_spec(config: &PyConfig, pose: PoseMode, vary_blanket: bool, vary_bo
 
 /// Builds one scene (no GIL needed).
 pub fn build_scene(config: &PyConfig, spec: SceneSpec, seed: u64) -> anyhow::Result<Scene> {
-    Ok(Scene::build(&backend::task_config(&config.settings), spec, seed)?)
+    Ok(Scene::build(
+        &backend::task_config(&config.settings),
+        spec,
+        seed,
+    )?)
 }
 
 /// Builds one scene per seed on the pool, in parallel, with the GIL released; the results are in seed order and do
@@ -188,7 +197,14 @@ impl PyScene {
     /// The blanket's triangles as vertex indices (T x 3 uint32).
     #[getter]
     fn triangles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
-        let flat: Vec<u32> = self.scene.mesh.triangles().iter().flatten().copied().collect();
+        let flat: Vec<u32> = self
+            .scene
+            .mesh
+            .triangles()
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
         let n = flat.len() / 3;
         Array2::from_shape_vec((n, 3), flat)
             .expect("three indices per triangle")
