@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 
-use crate::errors::value_error;
+use crate::errors::{catch, value_error};
 
 /// A pool of worker threads for parallel scene builds and rollouts.
 #[pyclass(frozen, module = "bedding._native", name = "ThreadPool")]
@@ -48,4 +48,28 @@ pub fn run_in<T: Send>(pool: Option<&PyThreadPool>, f: impl FnOnce() -> T + Send
         Some(p) => p.pool.install(f),
         None => f(),
     }
+}
+
+/// Maps `f` over `items` on the pool, in parallel with the GIL released, a few items per thread at a time: between
+/// two such chunks the GIL is taken back to check for signals, so Ctrl-C stops a long batch with
+/// `KeyboardInterrupt` after the chunk in progress. The results are in item order and do not depend on the pool.
+pub fn map_interruptible<I: Sync, T: Send>(
+    py: Python<'_>,
+    pool: Option<&PyThreadPool>,
+    items: &[I],
+    f: impl Fn(&I) -> T + Sync + Send,
+) -> PyResult<Vec<T>> {
+    use rayon::prelude::*;
+    let threads = match pool {
+        Some(p) => p.pool.current_num_threads(),
+        None => rayon::current_num_threads(),
+    };
+    let mut out = Vec::with_capacity(items.len());
+    for chunk in items.chunks((4 * threads).max(1)) {
+        let done =
+            py.detach(|| catch(|| run_in(pool, || chunk.par_iter().map(&f).collect::<Vec<T>>())))?;
+        out.extend(done);
+        py.check_signals()?;
+    }
+    Ok(out)
 }

@@ -8,8 +8,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use task::{Action, Counts, Outcome, Phase, Rollout, Scene};
 
-use crate::errors::{catch, value_error};
-use crate::parallel::{PyThreadPool, run_in};
+use crate::errors::value_error;
+use crate::parallel::{PyThreadPool, map_interruptible};
 use crate::scene::{PyScene, array_n3, picture_array};
 
 /// Parses one action with the command line's message (`--action: ...`).
@@ -54,24 +54,17 @@ pub fn parse_actions(actions: &Bound<'_, PyAny>) -> PyResult<Vec<Action>> {
         .collect()
 }
 
-/// Rolls out `actions[i]` on `scenes[i]` for every i, in parallel on the pool with the GIL released.
+/// Rolls out `actions[i]` on `scenes[i]` for every i, in parallel on the pool with the GIL released (Ctrl-C stops it
+/// between chunks).
 pub fn rollout_many(
     py: Python<'_>,
     scenes: &[Arc<Scene>],
     actions: &[Action],
     pool: Option<&PyThreadPool>,
 ) -> PyResult<Vec<PyRollout>> {
-    let results = py.detach(|| {
-        catch(|| {
-            run_in(pool, || {
-                use rayon::prelude::*;
-                scenes
-                    .par_iter()
-                    .zip(actions.par_iter())
-                    .map(|(scene, action)| task::rollout(scene, action))
-                    .collect::<Vec<_>>()
-            })
-        })
+    let pairs: Vec<(&Arc<Scene>, &Action)> = scenes.iter().zip(actions).collect();
+    let results = map_interruptible(py, pool, &pairs, |(scene, action)| {
+        task::rollout(scene, action)
     })?;
     Ok(scenes
         .iter()

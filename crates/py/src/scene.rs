@@ -13,7 +13,7 @@ use task::{PoseMode, Scene, SceneSpec};
 use crate::backend;
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py, value_error};
-use crate::parallel::{PyThreadPool, run_in};
+use crate::parallel::{PyThreadPool, map_interruptible};
 use crate::rollout::{PyRollout, counts_dict, parse_action, parse_actions, rollout_many};
 
 /// Class codes of `Scene.point_classes`: 0 target, 1 non-target, 2 head.
@@ -68,8 +68,8 @@ pub fn build_scene(config: &PyConfig, spec: SceneSpec, seed: u64) -> anyhow::Res
     )?)
 }
 
-/// Builds one scene per seed on the pool, in parallel, with the GIL released; the results are in seed order and do
-/// not depend on the thread count.
+/// Builds one scene per seed on the pool, in parallel, with the GIL released (Ctrl-C stops it between chunks); the
+/// results are in seed order and do not depend on the thread count.
 pub fn build_many(
     py: Python<'_>,
     config: &PyConfig,
@@ -77,17 +77,7 @@ pub fn build_many(
     seeds: &[u64],
     pool: Option<&PyThreadPool>,
 ) -> PyResult<Vec<PyScene>> {
-    let built = py.detach(|| {
-        catch(|| {
-            run_in(pool, || {
-                use rayon::prelude::*;
-                seeds
-                    .par_iter()
-                    .map(|&seed| build_scene(config, spec, seed))
-                    .collect::<Vec<_>>()
-            })
-        })
-    })?;
+    let built = map_interruptible(py, pool, seeds, |&seed| build_scene(config, spec, seed))?;
     built
         .into_iter()
         .map(|r| {
