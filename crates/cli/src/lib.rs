@@ -9,11 +9,7 @@ mod args;
 mod commands;
 pub mod config;
 mod datafile;
-mod font;
 pub mod io;
-pub mod plot;
-pub mod render;
-pub mod replay;
 
 use std::ffi::OsString;
 use std::process::ExitCode;

@@ -4,14 +4,14 @@
 use std::collections::BTreeMap;
 use std::process::Command;
 
-use cli::replay::foxglove::{FRAME_TRANSFORM_JSON_SCHEMA, SCENE_UPDATE_JSON_SCHEMA};
-use cli::replay::{
-    BODY_POINTS_TOPIC, Replay, SCENE_TOPIC, TF_TOPIC, control_step_ns, is_frame_step, point_state,
-    record_rollout,
-};
 use human::Target;
 use serde_json::Value;
 use task::{Action, PoseMode, Rollout, Scene, SceneSpec, TaskConfig};
+use viz::replay::foxglove::{FRAME_TRANSFORM_JSON_SCHEMA, SCENE_UPDATE_JSON_SCHEMA};
+use viz::replay::{
+    BODY_POINTS_TOPIC, Replay, SCENE_TOPIC, TF_TOPIC, control_step_ns, is_frame_step, point_state,
+    record_rollout,
+};
 
 /// The fields `foxglove.SceneEntity` requires (all of them).
 const SCENE_ENTITY_FIELDS: [&str; 14] = [

@@ -94,7 +94,7 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     let t = out.join("upper-body");
     assert_eq!(
         png_size(&t.join("rollout.png")),
-        (cli::render::IMAGE_WIDTH_PX, cli::render::IMAGE_HEIGHT_PX)
+        (viz::render::IMAGE_WIDTH_PX, viz::render::IMAGE_HEIGHT_PX)
     );
     assert_eq!(png_size(&t.join("collect.png")), (1920, 464));
     assert_eq!(png_size(&t.join("train.png")), (640, 464));

@@ -198,7 +198,7 @@ fn write_replays(
         };
         let scene = task::Scene::build(&config.task(), spec, e.pose_seed)?;
         let action = task::Action::new(e.action)?;
-        let (_, replay) = crate::replay::record_rollout(&scene, &action)?;
+        let (_, replay) = viz::replay::record_rollout(&scene, &action)?;
         crate::io::write_atomic(&file, &replay.mcap)?;
     }
     Ok(())

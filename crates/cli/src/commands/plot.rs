@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use crate::plot::figures::{FileKind, detect, figure_for};
-use crate::plot::render_png;
+use viz::plot::figures::{FileKind, detect, figure_for};
+use viz::plot::render_png;
 
 /// Flags of `bedding plot`.
 #[derive(Debug, clap::Args)]

@@ -38,11 +38,11 @@ use super::collect::CollectArgs;
 use super::train::{MlpFlags, TrainArgs, log_path};
 use super::train_ppo::{Algo, PresetArg, TrainCli, checkpoint_path, read_checkpoint};
 use crate::config::Config;
-use crate::plot::figures::{
+use viz::plot::figures::{
     BarGroup, PALETTE, best_per_pose, collect_figure, eval_figure_of, grouped_bars, parse_collect,
     reward_threshold, training_figure,
 };
-use crate::plot::{Figure, render_png};
+use viz::plot::{Figure, render_png};
 
 /// The paper's CMA-ES-data supervised policy in simulation (reference.md §14.1, 100 trials each): target,
 /// mean F1, mean reward, reward standard deviation.
@@ -1626,7 +1626,7 @@ pub fn summary_figure(results: &[TargetResult], budget: &Budget) -> Figure {
     );
     // Wide enough for six targets of nine bars and a one-row legend of nine entries beside the longer panel
     // title ("mean reward per target").
-    let width = (200 * results.len() as u32 + 200).clamp(1600, crate::plot::MAX_PANEL_WIDTH_PX);
+    let width = (200 * results.len() as u32 + 200).clamp(1600, viz::plot::MAX_PANEL_WIDTH_PX);
     let f1 = grouped_bars(
         &title,
         width,

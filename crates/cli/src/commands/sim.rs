@@ -11,7 +11,7 @@ use serde_json::json;
 use task::{Action, Outcome, PoseMode, Rollout, Scene, SceneSpec, rollout};
 
 use crate::config::Config;
-use crate::render::{PointState, RolloutPicture, render_rollout_png};
+use viz::render::{PointState, RolloutPicture, render_rollout_png};
 
 /// Pose choice for `sim`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -89,7 +89,7 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     // With --mcap the recorder runs the (identical) rollout and records it; rollout_ms then includes the recording.
     let (result, replay) = match &args.mcap {
         Some(_) => {
-            let (r, replay) = crate::replay::record_rollout(&scene, &action)?;
+            let (r, replay) = viz::replay::record_rollout(&scene, &action)?;
             (r, Some(replay))
         }
         None => (rollout(&scene, &action), None),
