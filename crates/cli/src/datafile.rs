@@ -306,6 +306,17 @@ pub fn read_complete(path: &Path) -> Result<Complete> {
     })
 }
 
+/// Reads a collection file that may still be growing (for plots): the header and every whole record; a torn last
+/// line (a collection running or interrupted) is left out, a bad line anywhere else is an error.
+pub fn read_partial(path: &Path) -> Result<(Header, Vec<RolloutRecord>)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let parsed = parse(path, &bytes, false)?;
+    let header = parsed
+        .header
+        .with_context(|| format!("{}: empty file, no collection header", path.display()))?;
+    Ok((header, parsed.records))
+}
+
 /// The bytes of a collection file: `header_line`, a newline, then one line per record.
 pub fn to_bytes(header_line: &str, records: &[RolloutRecord]) -> Result<Vec<u8>> {
     let mut out = header_line.as_bytes().to_vec();

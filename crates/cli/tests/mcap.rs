@@ -1,35 +1,18 @@
-//! MCAP replays: a short recording read back with the mcap crate and checked against the vendored Foxglove schemas,
-//! and `bedding sim --mcap` end to end.
+//! MCAP replays: a short recording read back with the mcap crate and decoded as the official Foxglove message types,
+//! and `bedding sim --mcap` end to end (including the size of the full-size demo replay).
 
 use std::collections::BTreeMap;
 use std::process::Command;
 
+use foxglove::Decode;
+use foxglove::messages::{FrameTransform, SceneUpdate};
 use human::Target;
 use serde_json::Value;
 use task::{Action, PoseMode, Rollout, Scene, SceneSpec, TaskConfig};
-use viz::replay::foxglove::{FRAME_TRANSFORM_JSON_SCHEMA, SCENE_UPDATE_JSON_SCHEMA};
 use viz::replay::{
-    BODY_POINTS_TOPIC, Replay, SCENE_TOPIC, TF_TOPIC, control_step_ns, is_frame_step, point_state,
-    record_rollout,
+    BODY_POINTS_TOPIC, POSITION_GRID_M, Replay, SCENE_TOPIC, TF_TOPIC, control_step_ns,
+    is_frame_step, point_state, record_rollout,
 };
-
-/// The fields `foxglove.SceneEntity` requires (all of them).
-const SCENE_ENTITY_FIELDS: [&str; 14] = [
-    "timestamp",
-    "frame_id",
-    "id",
-    "lifetime",
-    "frame_locked",
-    "metadata",
-    "arrows",
-    "cubes",
-    "spheres",
-    "cylinders",
-    "lines",
-    "triangles",
-    "texts",
-    "models",
-];
 
 /// A tiny, fast task: a 12 x 16 blanket, 2 substeps, a short drop and a short schedule.
 fn tiny_config() -> TaskConfig {
@@ -58,84 +41,25 @@ fn tiny_recording() -> (Scene, Rollout, Replay) {
     (scene, rollout, replay)
 }
 
-/// A minimal JSON Schema checker for the subset the Foxglove schemas use: `type`, `properties`, `required`,
-/// `items`, `minimum`, `maximum` and `oneOf` of `const`s. Stricter than JSON Schema in one way: a property the
-/// schema does not define is an error (it would be a misspelt field).
-fn check(schema: &Value, v: &Value, path: &str, errors: &mut Vec<String>) {
-    if let Some(t) = schema.get("type").and_then(Value::as_str) {
-        let ok = match t {
-            "object" => v.is_object(),
-            "array" => v.is_array(),
-            "number" => v.is_number(),
-            "integer" => v.is_i64() || v.is_u64(),
-            "string" => v.is_string(),
-            "boolean" => v.is_boolean(),
-            other => {
-                errors.push(format!("{path}: schema type {other} not handled"));
-                true
-            }
-        };
-        if !ok {
-            errors.push(format!("{path}: expected {t}, got {v}"));
-            return;
-        }
-    }
-    if let Some(min) = schema.get("minimum").and_then(Value::as_f64)
-        && v.as_f64().is_some_and(|x| x < min)
-    {
-        errors.push(format!("{path}: {v} < minimum {min}"));
-    }
-    if let Some(max) = schema.get("maximum").and_then(Value::as_f64)
-        && v.as_f64().is_some_and(|x| x > max)
-    {
-        errors.push(format!("{path}: {v} > maximum {max}"));
-    }
-    if let Some(options) = schema.get("oneOf").and_then(Value::as_array)
-        && !options.iter().any(|o| o.get("const") == Some(v))
-    {
-        errors.push(format!("{path}: {v} is none of the allowed constants"));
-    }
-    if let (Some(obj), Some(props)) = (
-        v.as_object(),
-        schema.get("properties").and_then(Value::as_object),
-    ) {
-        for req in schema
-            .get("required")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-        {
-            let key = req.as_str().unwrap();
-            if !obj.contains_key(key) {
-                errors.push(format!("{path}: required field {key} missing"));
-            }
-        }
-        for (key, value) in obj {
-            match props.get(key) {
-                Some(sub) => check(sub, value, &format!("{path}.{key}"), errors),
-                None => errors.push(format!("{path}: field {key} is not in the schema")),
-            }
-        }
-    }
-    if let (Some(items), Some(list)) = (schema.get("items"), v.as_array()) {
-        for (i, item) in list.iter().enumerate() {
-            check(items, item, &format!("{path}[{i}]"), errors);
-        }
-    }
-}
-
-fn violations(schema_text: &str, msg: &Value) -> Vec<String> {
-    let schema: Value = serde_json::from_str(schema_text).unwrap();
-    let mut errors = Vec::new();
-    check(&schema, msg, "$", &mut errors);
-    errors
-}
-
-/// One decoded message.
+/// One message, decoded as its Foxglove type.
 struct Decoded {
     topic: String,
     log_time_ns: u64,
-    json: Value,
+    message: Message,
+}
+
+enum Message {
+    Transform(FrameTransform),
+    Scene(SceneUpdate),
+}
+
+impl Decoded {
+    fn scene(&self) -> &SceneUpdate {
+        match &self.message {
+            Message::Scene(s) => s,
+            Message::Transform(_) => panic!("{} is not a scene update", self.topic),
+        }
+    }
 }
 
 fn decode(bytes: &[u8]) -> Vec<Decoded> {
@@ -143,13 +67,22 @@ fn decode(bytes: &[u8]) -> Vec<Decoded> {
         .expect("an MCAP file")
         .map(|m| {
             let m = m.expect("a readable message");
+            let message = if m.channel.topic == TF_TOPIC {
+                Message::Transform(FrameTransform::decode(&m.data[..]).expect("a FrameTransform"))
+            } else {
+                Message::Scene(SceneUpdate::decode(&m.data[..]).expect("a SceneUpdate"))
+            };
             Decoded {
                 topic: m.channel.topic.clone(),
                 log_time_ns: m.log_time,
-                json: serde_json::from_slice(&m.data).expect("every message is JSON"),
+                message,
             }
         })
         .collect()
+}
+
+fn time_ns(t: &Option<foxglove::messages::Timestamp>) -> u64 {
+    t.expect("a timestamp").total_nanos()
 }
 
 #[test]
@@ -176,9 +109,9 @@ fn a_short_replay_has_the_foxglove_channels_schemas_and_encodings() {
     let expect = |t: &str, s: &str| {
         (
             t.to_string(),
-            "json".to_string(),
+            "protobuf".to_string(),
             s.to_string(),
-            "jsonschema".to_string(),
+            "protobuf".to_string(),
         )
     };
     assert_eq!(
@@ -189,15 +122,10 @@ fn a_short_replay_has_the_foxglove_channels_schemas_and_encodings() {
             expect(TF_TOPIC, "foxglove.FrameTransform"),
         ]
     );
-    // The embedded schema text is the vendored schema.
-    for s in summary.schemas.values() {
-        let text = std::str::from_utf8(&s.data).unwrap();
-        let vendored = if s.name == "foxglove.SceneUpdate" {
-            SCENE_UPDATE_JSON_SCHEMA
-        } else {
-            FRAME_TRANSFORM_JSON_SCHEMA
-        };
-        assert_eq!(text, vendored, "{}", s.name);
+    // The chunks are zstd-compressed.
+    assert!(!summary.chunk_indexes.is_empty());
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
     }
     let stats = summary.stats.expect("statistics");
     assert_eq!(
@@ -258,53 +186,31 @@ fn every_frame_has_one_transform_one_scene_and_at_most_one_body_point_update() {
 }
 
 #[test]
-fn every_message_has_every_field_foxglove_requires() {
+fn every_message_is_stamped_with_its_log_time_and_has_the_expected_entities() {
     let (scene, _, replay) = tiny_recording();
     for m in decode(&replay.mcap) {
-        let schema = if m.topic == TF_TOPIC {
-            FRAME_TRANSFORM_JSON_SCHEMA
-        } else {
-            SCENE_UPDATE_JSON_SCHEMA
-        };
-        let errors = violations(schema, &m.json);
-        assert!(
-            errors.is_empty(),
-            "{} at {} ns: {:?}",
-            m.topic,
-            m.log_time_ns,
-            &errors[..errors.len().min(5)]
-        );
-        let time = if m.topic == TF_TOPIC {
-            &m.json["timestamp"]
-        } else {
-            &m.json["entities"][0]["timestamp"]
-        };
-        let ns = time["sec"].as_u64().unwrap() * 1_000_000_000 + time["nsec"].as_u64().unwrap();
-        assert_eq!(ns, m.log_time_ns, "message time = log time");
-        if m.topic == TF_TOPIC {
+        if let Message::Transform(tf) = &m.message {
             assert_eq!(
-                (
-                    m.json["parent_frame_id"].as_str(),
-                    m.json["child_frame_id"].as_str()
-                ),
-                (Some("bed"), Some("gripper"))
+                time_ns(&tf.timestamp),
+                m.log_time_ns,
+                "message time = log time"
+            );
+            assert_eq!(
+                (tf.parent_frame_id.as_str(), tf.child_frame_id.as_str()),
+                ("bed", "gripper")
             );
             continue;
         }
-        for e in m.json["entities"].as_array().unwrap() {
-            let obj = e.as_object().unwrap();
-            for field in SCENE_ENTITY_FIELDS {
-                assert!(obj.contains_key(field), "entity {} lacks {field}", e["id"]);
-            }
-            assert!(e["timestamp"]["sec"].is_u64() && e["timestamp"]["nsec"].is_u64());
-            assert!(e["lifetime"]["sec"].is_i64() && e["lifetime"]["nsec"].is_u64());
+        let update = m.scene();
+        for e in &update.entities {
+            assert_eq!(time_ns(&e.timestamp), m.log_time_ns, "entity {}", e.id);
+            assert!(
+                e.lifetime.is_some(),
+                "entity {} has a lifetime (zero: forever)",
+                e.id
+            );
         }
-        let ids: Vec<&str> = m.json["entities"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e["id"].as_str().unwrap())
-            .collect();
+        let ids: Vec<&str> = update.entities.iter().map(|e| e.id.as_str()).collect();
         if m.topic == SCENE_TOPIC {
             for id in ["mattress", "blanket", "gripper", "label"] {
                 assert!(ids.contains(&id), "{id} missing from {ids:?}");
@@ -314,7 +220,7 @@ fn every_message_has_every_field_foxglove_requires() {
         } else {
             assert_eq!(ids, ["body_points"]);
             assert_eq!(
-                m.json["entities"][0]["spheres"].as_array().unwrap().len(),
+                update.entities[0].spheres.len(),
                 scene.points.positions.len()
             );
         }
@@ -329,41 +235,29 @@ fn the_last_frame_shows_the_final_blanket_coverage_reward_and_f1() {
         .iter()
         .rev()
         .find(|m| m.topic == SCENE_TOPIC)
-        .unwrap();
-    let entity = |id: &str| {
-        last_scene.json["entities"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["id"] == id)
-            .unwrap()
-            .clone()
+        .unwrap()
+        .scene();
+    let entity = |update: &SceneUpdate, id: &str| {
+        update.entities.iter().find(|e| e.id == id).unwrap().clone()
     };
-    let blanket = entity("blanket");
-    let mesh = &blanket["triangles"][0];
-    let points = mesh["points"].as_array().unwrap();
-    assert_eq!(points.len(), rollout.cloth.positions.len());
-    for (p, v) in points.iter().zip(&rollout.cloth.positions) {
-        for (axis, want) in [("x", v.x), ("y", v.y), ("z", v.z)] {
+    let blanket = entity(last_scene, "blanket");
+    let mesh = &blanket.triangles[0];
+    assert_eq!(mesh.points.len(), rollout.cloth.positions.len());
+    for (p, v) in mesh.points.iter().zip(&rollout.cloth.positions) {
+        for (got, want) in [(p.x, v.x), (p.y, v.y), (p.z, v.z)] {
             assert!(
-                (p[axis].as_f64().unwrap() - f64::from(want)).abs() < 1e-4,
-                "{p} vs {v}"
+                (got - f64::from(want)).abs() <= POSITION_GRID_M / 2.0 + 1e-9,
+                "{p:?} vs {v}"
             );
         }
     }
-    assert_eq!(
-        mesh["indices"].as_array().unwrap().len(),
-        3 * scene.mesh.triangles().len()
-    );
-    let alpha = mesh["color"]["a"].as_f64().unwrap();
+    assert_eq!(mesh.indices.len(), 3 * scene.mesh.triangles().len());
+    let alpha = mesh.color.unwrap().a;
     assert!(
         alpha > 0.0 && alpha < 1.0,
         "the blanket is semi-transparent"
     );
-    let text = entity("label")["texts"][0]["text"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let text = entity(last_scene, "label").texts[0].text.clone();
     assert!(
         text.contains(&format!("final reward {:.1}", rollout.reward.total)),
         "{text}"
@@ -373,49 +267,45 @@ fn the_last_frame_shows_the_final_blanket_coverage_reward_and_f1() {
         "{text}"
     );
     assert!(text.contains("settle"), "{text}");
-    let first_scene = messages.iter().find(|m| m.topic == SCENE_TOPIC).unwrap();
-    assert!(first_scene.json.to_string().contains("drop (settled)"));
+    let first_scene = messages
+        .iter()
+        .find(|m| m.topic == SCENE_TOPIC)
+        .unwrap()
+        .scene();
+    assert!(
+        entity(first_scene, "label").texts[0]
+            .text
+            .contains("drop (settled)")
+    );
 
     // The latest body-point colours are the final coverage.
     let last_points = messages
         .iter()
         .rev()
         .find(|m| m.topic == BODY_POINTS_TOPIC)
-        .unwrap();
-    let spheres = last_points.json["entities"][0]["spheres"]
-        .as_array()
-        .unwrap();
+        .unwrap()
+        .scene();
+    let spheres = &last_points.entities[0].spheres;
     for ((s, &class), &covered) in spheres.iter().zip(&scene.classes).zip(&rollout.covered) {
         let rgb = point_state(class, covered).colour_rgb8();
-        let got = [&s["color"]["r"], &s["color"]["g"], &s["color"]["b"]]
-            .map(|c| (c.as_f64().unwrap() * 255.0).round() as u8);
+        let c = s.color.unwrap();
+        let got = [c.r, c.g, c.b].map(|c| (c * 255.0).round() as u8);
         assert_eq!(got, rgb);
     }
 }
 
 #[test]
-fn the_checker_rejects_an_entity_without_models_and_a_misspelt_field() {
-    let (_, _, replay) = tiny_recording();
-    let m = decode(&replay.mcap)
-        .into_iter()
-        .find(|m| m.topic == SCENE_TOPIC)
-        .unwrap();
-    let mut broken = m.json.clone();
-    broken["entities"][0]
-        .as_object_mut()
-        .unwrap()
-        .remove("models");
-    assert!(
-        violations(SCENE_UPDATE_JSON_SCHEMA, &broken)
-            .iter()
-            .any(|e| e.contains("models"))
-    );
-    let mut misspelt = m.json.clone();
-    misspelt["entities"][0]["colour"] = Value::Bool(true);
-    assert!(!violations(SCENE_UPDATE_JSON_SCHEMA, &misspelt).is_empty());
-    let mut bad_time = m.json;
-    bad_time["entities"][0]["timestamp"]["nsec"] = Value::from(1_000_000_000u64);
-    assert!(!violations(SCENE_UPDATE_JSON_SCHEMA, &bad_time).is_empty());
+fn the_metadata_record_names_the_rollout_and_its_score() {
+    let (_, rollout, replay) = tiny_recording();
+    let summary = mcap::Summary::read(&replay.mcap).unwrap().unwrap();
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == viz::replay::METADATA_NAME)
+        .expect("a metadata record");
+    let record = mcap::read::metadata(&replay.mcap, index).unwrap();
+    assert_eq!(record.metadata["reward"], rollout.reward.total.to_string());
+    assert_eq!(record.metadata["target"], "lower-legs");
 }
 
 #[test]
@@ -483,6 +373,36 @@ fn bedding_sim_writes_an_mcap_file() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("does not exist"));
+}
+
+#[test]
+fn the_full_size_demo_replay_is_at_most_three_megabytes() {
+    let dir = std::env::temp_dir().join(format!("bedding-mcap-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("demo.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_bedding"))
+        .args([
+            "sim",
+            "--action",
+            "0,0.476,0,-0.514",
+            "--target",
+            "lower-legs",
+            "--mcap",
+        ])
+        .arg(&path)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    // 33.8 MB of uncompressed JSON before the protobuf messages and zstd chunks.
+    assert!(bytes.len() <= 3_000_000, "{} bytes", bytes.len());
+    let messages = decode(&bytes);
+    assert!(messages.len() > 3 * 90, "{} messages", messages.len());
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -1,14 +1,20 @@
 //! `bedding plot FILE [--out PNG]`: a PNG figure of a collection file (JSON Lines), a training log (CSV) or an
-//! evaluation report (`bedding eval --json`), recognised from its content.
+//! evaluation report (`bedding eval --json`), recognised from its content. The file is read here (a collection
+//! through the datafile reader) and handed to `viz` as typed data.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
+use policy::data::{COLLECT_FORMAT, Header, RolloutRecord};
+use policy::evaluate::{Episode, EvalSummary};
 use serde_json::json;
+use viz::plot::figures::{
+    CollectPoint, Collection, Evaluation, collect_figure, eval_figure, parse_csv, training_figure,
+};
+use viz::plot::{Figure, render_png};
 
-use viz::plot::figures::{FileKind, detect, figure_for};
-use viz::plot::render_png;
+use crate::config::Config;
 
 /// Flags of `bedding plot`.
 #[derive(Debug, clap::Args)]
@@ -22,12 +28,121 @@ pub struct PlotArgs {
     pub out: Option<PathBuf>,
 }
 
+/// What kind of file `bedding plot` was given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// A collection file (`bedding collect`, JSON Lines with a `bedding-collect` header).
+    Collect,
+    /// A training log CSV (`bedding train`'s `.train.csv`, or a PPO log).
+    TrainingLog,
+    /// An evaluation report (`bedding eval --json`).
+    Eval,
+}
+
 /// The kind's name in reports.
 fn kind_name(kind: FileKind) -> &'static str {
     match kind {
         FileKind::Collect => "collect",
         FileKind::TrainingLog => "training-log",
         FileKind::Eval => "eval",
+    }
+}
+
+/// Recognises a file from its content: a JSON first line with `"format": "bedding-collect"` is a collection, a
+/// JSON object with `episode_results` an evaluation, and a first line of comma-separated names a training log.
+pub fn detect(text: &str) -> Result<FileKind> {
+    let first = text.lines().next().unwrap_or("").trim();
+    if first.starts_with('{') {
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(first) {
+            if v.get("format").and_then(|f| f.as_str()) == Some(COLLECT_FORMAT) {
+                return Ok(FileKind::Collect);
+            }
+            if v.get("episode_results").is_some() {
+                return Ok(FileKind::Eval);
+            }
+        }
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(text)
+            && v.get("episode_results").is_some()
+        {
+            return Ok(FileKind::Eval);
+        }
+        bail!(
+            "a JSON file that is neither a collection (no \"format\": \"{COLLECT_FORMAT}\" header) nor an evaluation (no episode_results; write one with bedding eval --json)"
+        );
+    }
+    let names_not_numbers = first.split(',').all(|c| c.trim().parse::<f64>().is_err());
+    if !first.is_empty() && first.split(',').count() >= 2 && names_not_numbers {
+        return Ok(FileKind::TrainingLog);
+    }
+    bail!(
+        "not a collection (JSON Lines), a training log (CSV with a header) or an evaluation (JSON)"
+    )
+}
+
+/// The reward threshold of a collection: its header's configuration's `collect.reward_threshold` (the default
+/// when the stored configuration does not parse).
+pub fn reward_threshold(header: &Header) -> f64 {
+    let config: Config = serde_json::from_value(header.config.clone()).unwrap_or_default();
+    f64::from(config.collect.reward_threshold)
+}
+
+/// A collection as the collection figure needs it.
+pub fn collection(header: &Header, records: &[RolloutRecord]) -> Collection {
+    Collection {
+        target: header.target.to_string(),
+        seed: header.seed,
+        reward_threshold: reward_threshold(header),
+        rollouts: records
+            .iter()
+            .map(|r| CollectPoint {
+                pose: r.pose,
+                evaluation: r.evaluation,
+                reward: r.reward.total,
+            })
+            .collect(),
+    }
+}
+
+/// An evaluation as the evaluation figure needs it.
+pub fn evaluation(summary: &EvalSummary, episodes: &[Episode]) -> Evaluation {
+    Evaluation {
+        policy: summary.policy.clone(),
+        target: summary.target.to_string(),
+        episodes: summary.episodes,
+        seed: summary.seed,
+        vary_blanket: summary.vary_blanket,
+        vary_body: summary.vary_body,
+        mean_f1: summary.mean_f1,
+        mean_reward: summary.mean_reward,
+        std_reward: summary.std_reward,
+        diverged: summary.diverged,
+        clipped: summary.clipped,
+        f1: episodes.iter().map(|e| f64::from(e.metrics.f1)).collect(),
+        rewards: episodes.iter().map(|e| f64::from(e.reward.total)).collect(),
+    }
+}
+
+/// The figure of `file` (whose content is `text`) of the given kind; `name` (the file name) goes into the title.
+fn figure_for(kind: FileKind, file: &Path, name: &str, text: &str) -> Result<Figure> {
+    match kind {
+        FileKind::Collect => {
+            let (header, records) = crate::datafile::read_partial(file)?;
+            Ok(collect_figure(name, &collection(&header, &records)))
+        }
+        FileKind::TrainingLog => training_figure(name, &parse_csv(text)?),
+        FileKind::Eval => {
+            let value: serde_json::Value = serde_json::from_str(text).context("not valid JSON")?;
+            let summary: EvalSummary = serde_json::from_value(value.clone())
+                .context("not a bedding eval --json report (summary fields missing)")?;
+            let episodes: Vec<Episode> = serde_json::from_value(
+                value
+                    .get("episode_results")
+                    .cloned()
+                    .context("no episode_results")?,
+            )
+            .context("episode_results: not a list of episodes")?;
+            Ok(eval_figure(name, &evaluation(&summary, &episodes)))
+        }
     }
 }
 
@@ -40,7 +155,8 @@ pub fn plot_file(file: &Path, out: &Path) -> Result<(FileKind, (u32, u32))> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let figure = figure_for(kind, &name, &text).with_context(|| file.display().to_string())?;
+    let figure =
+        figure_for(kind, file, &name, &text).with_context(|| file.display().to_string())?;
     let png = render_png(&figure)?;
     crate::io::write_atomic(out, &png)?;
     Ok((kind, figure.size_px()))
@@ -74,4 +190,53 @@ pub fn run(args: &PlotArgs, json_output: bool) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_are_recognised_from_their_content() {
+        assert_eq!(
+            detect("epoch,train_mse\n1,2\n").unwrap(),
+            FileKind::TrainingLog
+        );
+        assert_eq!(
+            detect("{\"format\":\"bedding-collect\",\"x\":1}\n").unwrap(),
+            FileKind::Collect
+        );
+        assert_eq!(
+            detect("{\n \"episode_results\": []\n}").unwrap(),
+            FileKind::Eval
+        );
+        assert!(detect("{\"other\":1}").is_err());
+        assert!(detect("1,2,3\n").is_err());
+        assert!(detect("").is_err());
+    }
+
+    #[test]
+    fn the_reward_threshold_comes_from_the_stored_configuration() {
+        let mut config = Config::default();
+        config.collect.reward_threshold = 80.0;
+        let header = Header {
+            format: COLLECT_FORMAT.into(),
+            format_version: policy::data::COLLECT_FORMAT_VERSION,
+            bedding_version: String::new(),
+            target: human::Target::LowerLegs,
+            seed: 1,
+            limit: policy::collect::Limit::Poses(1),
+            shard: [0, 1],
+            vary_blanket: false,
+            vary_body: false,
+            config_hash: String::new(),
+            config: serde_json::to_value(&config).unwrap(),
+        };
+        assert_eq!(reward_threshold(&header), 80.0);
+        let unreadable = Header {
+            config: serde_json::json!({"collect": "nonsense"}),
+            ..header
+        };
+        assert_eq!(reward_threshold(&unreadable), 95.0);
+    }
 }

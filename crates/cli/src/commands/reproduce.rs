@@ -35,12 +35,13 @@ use serde_json::json;
 use task::{Action, Scene, SceneSpec, rollout};
 
 use super::collect::CollectArgs;
+use super::plot::{collection, evaluation};
 use super::train::{MlpFlags, TrainArgs, log_path};
 use super::train_ppo::{Algo, PresetArg, TrainCli, checkpoint_path, read_checkpoint};
 use crate::config::Config;
 use viz::plot::figures::{
-    BarGroup, PALETTE, best_per_pose, collect_figure, eval_figure_of, grouped_bars, parse_collect,
-    reward_threshold, training_figure,
+    BarGroup, PALETTE, best_per_pose, collect_figure, eval_figure, grouped_bars, parse_csv,
+    training_figure,
 };
 use viz::plot::{Figure, render_png};
 
@@ -554,10 +555,9 @@ fn run_eval(
     };
     write_figure(
         &dir.join(format!("eval-{name}.png")),
-        &eval_figure_of(
+        &eval_figure(
             &format!("{target}/eval-{name}.json"),
-            &report.summary,
-            &report.episodes,
+            &evaluation(&report.summary, &report.episodes),
         ),
     )?;
     Ok((report, seconds))
@@ -707,7 +707,10 @@ fn run_ppo(
         std::fs::read_to_string(&log).with_context(|| format!("cannot read {}", log.display()))?;
     write_figure(
         &dir.join(format!("train-ppo-{preset}.png")),
-        &training_figure(&format!("{target}/ppo-{preset}.train.csv"), &csv)?,
+        &training_figure(
+            &format!("{target}/ppo-{preset}.train.csv"),
+            &parse_csv(&csv)?,
+        )?,
     )?;
     let pictures_s = t_pictures.elapsed().as_secs_f64();
     let mut reports = [None, None, None];
@@ -778,11 +781,12 @@ fn run_target(
         return Ok(Err(code));
     }
     times.collect_s = t0.elapsed().as_secs_f64();
-    let text = std::fs::read_to_string(&data)
-        .with_context(|| format!("cannot read {}", data.display()))?;
-    let (header, records) = parse_collect(&text).with_context(|| data.display().to_string())?;
-    let best = best_per_pose(&records);
-    let threshold = reward_threshold(&header);
+    let crate::datafile::Complete {
+        header, records, ..
+    } = crate::datafile::read_complete(&data)?;
+    let collected = collection(&header, &records);
+    let best = best_per_pose(&collected.rollouts);
+    let threshold = collected.reward_threshold;
     let train_defaults = TrainArgs {
         data: data.clone(),
         out: Some(dir.join("model.safetensors")),
@@ -809,7 +813,7 @@ fn run_target(
     let t_pictures = Instant::now();
     write_figure(
         &dir.join("collect.png"),
-        &collect_figure(&format!("{target}/collect.jsonl"), &header, &records),
+        &collect_figure(&format!("{target}/collect.jsonl"), &collected),
     )?;
     times.pictures_s += t_pictures.elapsed().as_secs_f64();
 
@@ -869,7 +873,7 @@ fn run_target(
         let t_pictures = Instant::now();
         write_figure(
             &dir.join("train.png"),
-            &training_figure(&format!("{target}/model.train.csv"), &csv)?,
+            &training_figure(&format!("{target}/model.train.csv"), &parse_csv(&csv)?)?,
         )?;
         times.pictures_s += t_pictures.elapsed().as_secs_f64();
     }

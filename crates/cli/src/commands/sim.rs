@@ -51,6 +51,40 @@ pub struct SimArgs {
     /// Write a 3-D replay of the rollout (30 frames per simulated second) to this MCAP file for Foxglove.
     #[arg(long, value_name = "FILE")]
     pub mcap: Option<PathBuf>,
+    /// Stream the replay live to the Foxglove app over a WebSocket server on ADDR (HOST:PORT, default
+    /// 127.0.0.1:8765): open the printed address in the app; the rollout starts once it connects (or after
+    /// --live-wait seconds).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+    /// With --live: how long to wait for the Foxglove app to connect before simulating anyway, seconds.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    pub live_wait: f64,
+}
+
+/// Time the app needs after connecting to subscribe to the advertised topics.
+const LIVE_SUBSCRIBE_PAUSE: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// Starts the live view on `addr` (HOST:PORT) and waits up to `wait_s` for a client; progress goes to stderr.
+pub fn start_live(addr: &str, wait_s: f64) -> Result<viz::replay::LiveView> {
+    let (host, port) = addr
+        .rsplit_once(':')
+        .and_then(|(h, p)| Some((h, p.parse::<u16>().ok()?)))
+        .with_context(|| format!("--live: expected HOST:PORT, got {addr:?}"))?;
+    if !(wait_s.is_finite() && wait_s >= 0.0) {
+        anyhow::bail!("--live-wait must be a non-negative number of seconds, got {wait_s}");
+    }
+    let live = viz::replay::LiveView::start(host, port)?;
+    eprintln!(
+        "live view on ws://{host}:{}: open {} (Foxglove, data source \"Foxglove WebSocket\"); waiting up to {wait_s} s",
+        live.port(),
+        live.app_url()
+    );
+    if live.wait_for_client(std::time::Duration::from_secs_f64(wait_s)) {
+        std::thread::sleep(LIVE_SUBSCRIBE_PAUSE);
+    } else {
+        eprintln!("live view: no client connected; simulating anyway");
+    }
+    Ok(live)
 }
 
 /// Runs `bedding sim`.
@@ -73,6 +107,10 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     if let Some(path) = &args.mcap {
         crate::io::check_parent_dir(path)?;
     }
+    let live = match &args.live {
+        Some(addr) => Some(start_live(addr, args.live_wait)?),
+        None => None,
+    };
     let spec = SceneSpec {
         target: config.target,
         pose: match args.pose {
@@ -86,13 +124,18 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     let scene = Scene::build(&config.task(), spec, config.seed)?;
     let scene_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t1 = Instant::now();
-    // With --mcap the recorder runs the (identical) rollout and records it; rollout_ms then includes the recording.
-    let (result, replay) = match &args.mcap {
-        Some(_) => {
+    // With --mcap or --live the recorder runs the (identical) rollout and records it; rollout_ms then includes
+    // the recording.
+    let (result, replay) = match (&args.mcap, &live) {
+        (_, Some(live)) => {
+            let (r, replay) = viz::replay::record_rollout_live(&scene, &action, live)?;
+            (r, args.mcap.is_some().then_some(replay))
+        }
+        (Some(_), None) => {
             let (r, replay) = viz::replay::record_rollout(&scene, &action)?;
             (r, Some(replay))
         }
-        None => (rollout(&scene, &action), None),
+        (None, None) => (rollout(&scene, &action), None),
     };
     let rollout_ms = t1.elapsed().as_secs_f64() * 1e3;
     if let (Some(path), Some(replay)) = (&args.mcap, &replay) {

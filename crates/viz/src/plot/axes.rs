@@ -1,5 +1,6 @@
-//! Axis ranges and tick marks: "nice" steps of 1, 2 or 5 times a power of ten (Heckbert, "Nice numbers for
-//! graph labels", Graphics Gems, 1990) on linear axes, decades on logarithmic ones.
+//! Axis ranges: widened to "nice" steps of 1, 2 or 5 times a power of ten (Heckbert, "Nice numbers for graph
+//! labels", Graphics Gems, 1990) on linear axes, to whole decades on logarithmic ones. The ticks and their labels
+//! within a range are plotters' (see `panel`).
 
 /// Linear or base-10 logarithmic.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,10 +18,6 @@ pub(crate) struct Axis {
     pub lo: f64,
     /// Highest value shown.
     pub hi: f64,
-    /// The scale.
-    pub scale: Scale,
-    /// Tick step of a linear axis (unused on a log axis).
-    step: f64,
 }
 
 /// Ticks aimed for along a linear axis.
@@ -67,12 +64,7 @@ impl Axis {
                     lo = (lo / step).floor() * step;
                     hi = (hi / step).ceil() * step;
                 }
-                Axis {
-                    lo,
-                    hi,
-                    scale,
-                    step,
-                }
+                Axis { lo, hi }
             }
             Scale::Log10 => {
                 if lo.is_nan() || lo <= 0.0 {
@@ -88,76 +80,9 @@ impl Axis {
                         hi = lo * 10.0;
                     }
                 }
-                Axis {
-                    lo,
-                    hi,
-                    scale,
-                    step: 1.0,
-                }
+                Axis { lo, hi }
             }
         }
-    }
-
-    /// Where `v` falls along the axis: 0 at `lo`, 1 at `hi` (outside for values outside).
-    pub(crate) fn fraction(&self, v: f64) -> f64 {
-        match self.scale {
-            Scale::Linear => (v - self.lo) / (self.hi - self.lo),
-            Scale::Log10 => {
-                (v.max(f64::MIN_POSITIVE).log10() - self.lo.log10())
-                    / (self.hi.log10() - self.lo.log10())
-            }
-        }
-    }
-
-    /// Tick positions and labels within the range.
-    pub(crate) fn ticks(&self) -> Vec<(f64, String)> {
-        match self.scale {
-            Scale::Linear => {
-                let step = self.step;
-                let decimals = (-step.log10().floor()).max(0.0) as usize;
-                let first = (self.lo / step - 1e-9).ceil() as i64;
-                let last = (self.hi / step + 1e-9).floor() as i64;
-                (first..=last)
-                    .map(|k| {
-                        // Multiples of the step, not a running sum, so labels do not drift.
-                        let v = k as f64 * step;
-                        let v = if v.abs() < step * 1e-9 { 0.0 } else { v };
-                        (v, format!("{v:.decimals$}"))
-                    })
-                    .collect()
-            }
-            Scale::Log10 => {
-                let first = self.lo.log10().floor() as i32;
-                let last = self.hi.log10().ceil() as i32;
-                let few_decades = last - first <= 2;
-                let mut ticks = Vec::new();
-                for e in first..=last {
-                    let multipliers: &[f64] = if few_decades {
-                        &[1.0, 2.0, 5.0]
-                    } else {
-                        &[1.0]
-                    };
-                    for &m in multipliers {
-                        let v = m * 10f64.powi(e);
-                        if v >= self.lo * (1.0 - 1e-9) && v <= self.hi * (1.0 + 1e-9) {
-                            ticks.push((v, log_label(m, e)));
-                        }
-                    }
-                }
-                ticks
-            }
-        }
-    }
-}
-
-/// `m` x 10^`e` as a short label: plain decimals between 0.001 and 10000, `me-5` style otherwise.
-fn log_label(m: f64, e: i32) -> String {
-    if (-3..=4).contains(&e) {
-        let v = m * 10f64.powi(e);
-        let decimals = (-e).max(0) as usize;
-        format!("{v:.decimals$}")
-    } else {
-        format!("{m}e{e}")
     }
 }
 
@@ -177,26 +102,20 @@ mod tests {
     fn a_fitted_linear_axis_covers_the_data_with_whole_steps() {
         let a = Axis::fit([-316.0, 97.0], Scale::Linear, false);
         assert!(a.lo <= -316.0 && a.hi >= 97.0);
-        let ticks = a.ticks();
-        assert!(ticks.len() >= 4 && ticks.len() <= 12, "{ticks:?}");
-        assert!(ticks.iter().any(|(v, l)| *v == 0.0 && l == "0"));
+        // Whole steps of 100 (a fifth of the span, rounded to a nice number).
+        assert_eq!((a.lo, a.hi), (-400.0, 100.0));
     }
 
     #[test]
-    fn an_exact_axis_keeps_its_range_and_labels_decimals() {
+    fn an_exact_axis_keeps_its_range() {
         let a = Axis::fit([0.0, 1.0], Scale::Linear, true);
         assert_eq!((a.lo, a.hi), (0.0, 1.0));
-        let labels: Vec<String> = a.ticks().into_iter().map(|t| t.1).collect();
-        assert_eq!(labels, ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
     }
 
     #[test]
     fn a_log_axis_spans_whole_decades() {
         let a = Axis::fit([0.003, 0.4], Scale::Log10, false);
         assert_eq!((a.lo, a.hi), (0.001, 1.0));
-        assert!((a.fraction(0.01) - 1.0 / 3.0).abs() < 1e-12);
-        let labels: Vec<String> = a.ticks().into_iter().map(|t| t.1).collect();
-        assert_eq!(labels, ["0.001", "0.01", "0.1", "1"]);
     }
 
     #[test]

@@ -1,11 +1,11 @@
-//! The figures of the program's own outputs: a collection file (JSON Lines), a training log (CSV, columns read
-//! from its header), an evaluation (`bedding eval --json`), and grouped bars for comparison tables.
+//! The figures of the program's own outputs, from typed data: a collection ([`Collection`]), a training log
+//! ([`Table`], parsed from its CSV text by [`parse_csv`]), an evaluation ([`Evaluation`]), and grouped bars for
+//! comparison tables. Reading the files is the caller's business.
 
 use anyhow::{Context, Result, bail};
-use policy::data::{COLLECT_FORMAT, Header, RolloutRecord};
-use policy::evaluate::{Episode, EvalSummary};
 
-use super::{Figure, Mark, Panel, RefLine, Series};
+use super::axes::nice_step;
+use super::model::{Figure, MAX_PANELS, Mark, PANEL_WIDTH_PX, Panel, RefLine, Series};
 
 /// Colours for series, in order (the "Tableau 10" palette, distinguishable in colour-blind vision).
 pub const PALETTE: [[u8; 3]; 8] = [
@@ -19,120 +19,56 @@ pub const PALETTE: [[u8; 3]; 8] = [
     [127, 127, 127],
 ];
 
-/// What kind of file `bedding plot` was given.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FileKind {
-    /// A collection file (`bedding collect`, JSON Lines with a `bedding-collect` header).
-    Collect,
-    /// A training log CSV (`bedding train`'s `.train.csv`, or a PPO log).
-    TrainingLog,
-    /// An evaluation report (`bedding eval --json`).
-    Eval,
+/// One rollout of a collection, as the collection figure needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollectPoint {
+    /// Pose index.
+    pub pose: u64,
+    /// Evaluation index of the rollout within its pose's search (orders the rollouts of a pose).
+    pub evaluation: u32,
+    /// Total reward of the rollout.
+    pub reward: f32,
 }
 
-/// Recognises a file from its content: a JSON first line with `"format": "bedding-collect"` is a collection, a
-/// JSON object with `episode_results` an evaluation, and a first line of comma-separated names a training log.
-pub fn detect(text: &str) -> Result<FileKind> {
-    let first = text.lines().next().unwrap_or("").trim();
-    if first.starts_with('{') {
-        if let Ok(v) = serde_json::from_str::<serde_json::Value>(first) {
-            if v.get("format").and_then(|f| f.as_str()) == Some(COLLECT_FORMAT) {
-                return Ok(FileKind::Collect);
-            }
-            if v.get("episode_results").is_some() {
-                return Ok(FileKind::Eval);
-            }
-        }
-        if let Ok(v) = serde_json::from_str::<serde_json::Value>(text)
-            && v.get("episode_results").is_some()
-        {
-            return Ok(FileKind::Eval);
-        }
-        bail!(
-            "a JSON file that is neither a collection (no \"format\": \"{COLLECT_FORMAT}\" header) nor an evaluation (no episode_results; write one with bedding eval --json)"
-        );
-    }
-    let names_not_numbers = first.split(',').all(|c| c.trim().parse::<f64>().is_err());
-    if !first.is_empty() && first.split(',').count() >= 2 && names_not_numbers {
-        return Ok(FileKind::TrainingLog);
-    }
-    bail!(
-        "not a collection (JSON Lines), a training log (CSV with a header) or an evaluation (JSON)"
-    )
-}
-
-/// The figure of a file of the given kind; `name` (the file name) goes into the title.
-pub fn figure_for(kind: FileKind, name: &str, text: &str) -> Result<Figure> {
-    match kind {
-        FileKind::Collect => {
-            let (header, records) = parse_collect(text)?;
-            Ok(collect_figure(name, &header, &records))
-        }
-        FileKind::TrainingLog => training_figure(name, text),
-        FileKind::Eval => {
-            let value: serde_json::Value = serde_json::from_str(text).context("not valid JSON")?;
-            eval_figure(name, &value)
-        }
-    }
-}
-
-/// Parses a collection file: the header line and every record. A torn last line (a collection still running or
-/// interrupted) is ignored; a bad line anywhere else is an error naming its line number.
-pub fn parse_collect(text: &str) -> Result<(Header, Vec<RolloutRecord>)> {
-    let mut lines = text.lines();
-    let header: Header = serde_json::from_str(lines.next().unwrap_or(""))
-        .context("line 1: not a collection header")?;
-    let body: Vec<&str> = lines.collect();
-    let torn_tail = !text.ends_with('\n');
-    let mut records = Vec::with_capacity(body.len());
-    for (i, line) in body.iter().enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        match serde_json::from_str::<RolloutRecord>(line) {
-            Ok(r) => records.push(r),
-            Err(_) if torn_tail && i + 1 == body.len() => {}
-            Err(e) => bail!("line {}: not a rollout record: {e}", i + 2),
-        }
-    }
-    Ok((header, records))
+/// A collection, as the collection figure needs it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Collection {
+    /// The target body part, as named in titles.
+    pub target: String,
+    /// Master seed of the collection plan.
+    pub seed: u64,
+    /// The reward at which a pose's search stops (`collect.reward_threshold`).
+    pub reward_threshold: f64,
+    /// Every rollout, in any order.
+    pub rollouts: Vec<CollectPoint>,
 }
 
 /// Per pose, in pose order: (pose, best reward, rollouts used).
-pub fn best_per_pose(records: &[RolloutRecord]) -> Vec<(u64, f32, u32)> {
+pub fn best_per_pose(records: &[CollectPoint]) -> Vec<(u64, f32, u32)> {
     let mut rows: Vec<(u64, f32, u32)> = Vec::new();
-    let mut sorted: Vec<&RolloutRecord> = records.iter().collect();
+    let mut sorted: Vec<&CollectPoint> = records.iter().collect();
     sorted.sort_by_key(|r| (r.pose, r.evaluation));
     for r in sorted {
         match rows.last_mut() {
             Some(last) if last.0 == r.pose => {
-                last.1 = last.1.max(r.reward.total);
+                last.1 = last.1.max(r.reward);
                 last.2 += 1;
             }
-            _ => rows.push((r.pose, r.reward.total, 1)),
+            _ => rows.push((r.pose, r.reward, 1)),
         }
     }
     rows
 }
 
-/// The reward threshold of a collection (the header's `collect.reward_threshold`, else the default 95).
-pub fn reward_threshold(header: &Header) -> f64 {
-    header
-        .config
-        .get("collect")
-        .and_then(|c| c.get("reward_threshold"))
-        .and_then(|t| t.as_f64())
-        .unwrap_or(policy::collect::CollectConfig::default().reward_threshold as f64)
-}
-
 /// Three panels: the reward of every rollout by pose with the best per pose; the running fraction of poses whose
 /// best reached the threshold; the rollouts CMA-ES used per pose.
-pub fn collect_figure(name: &str, header: &Header, records: &[RolloutRecord]) -> Figure {
-    let threshold = reward_threshold(header);
+pub fn collect_figure(name: &str, collection: &Collection) -> Figure {
+    let threshold = collection.reward_threshold;
+    let records = &collection.rollouts;
     let best = best_per_pose(records);
     let every: Vec<[f64; 2]> = records
         .iter()
-        .map(|r| [r.pose as f64, r.reward.total as f64])
+        .map(|r| [r.pose as f64, f64::from(r.reward)])
         .collect();
     let best_points: Vec<[f64; 2]> = best.iter().map(|b| [b.0 as f64, b.1 as f64]).collect();
     let mut reached = 0usize;
@@ -157,13 +93,13 @@ pub fn collect_figure(name: &str, header: &Header, records: &[RolloutRecord]) ->
     Figure {
         title: format!(
             "collection {name}: target {}, seed {}, {} rollouts on {} poses",
-            header.target,
-            header.seed,
+            collection.target,
+            collection.seed,
             records.len(),
             best.len()
         ),
         columns: 3,
-        panel_width_px: super::PANEL_WIDTH_PX,
+        panel_width_px: PANEL_WIDTH_PX,
         panels: vec![
             Panel {
                 title: "reward of every rollout by pose".into(),
@@ -301,8 +237,7 @@ fn readable(name: &str) -> String {
 
 /// A training log: the first column is x; loss-like columns (`*mse*`, `*loss*`) share one panel with a log y
 /// axis, and every other column gets its own panel (mean reward, F1, policy std, ... of a PPO log).
-pub fn training_figure(name: &str, csv: &str) -> Result<Figure> {
-    let table = parse_csv(csv)?;
+pub fn training_figure(name: &str, table: &Table) -> Result<Figure> {
     let x_name = &table.columns[0];
     let column = |j: usize| -> Vec<[f64; 2]> {
         table
@@ -373,17 +308,17 @@ pub fn training_figure(name: &str, csv: &str) -> Result<Figure> {
             ..Panel::default()
         });
     }
-    if panels.len() > super::MAX_PANELS {
+    if panels.len() > MAX_PANELS {
         bail!(
             "{} columns to plot, at most {}",
             panels.len(),
-            super::MAX_PANELS
+            MAX_PANELS
         );
     }
     Ok(Figure {
         title: format!("training log {name}: {} rows", table.rows.len()),
         columns: if panels.len() == 1 { 1 } else { 2 },
-        panel_width_px: super::PANEL_WIDTH_PX,
+        panel_width_px: PANEL_WIDTH_PX,
         panels,
     })
 }
@@ -419,28 +354,45 @@ pub fn conditions_text(vary_blanket: bool, vary_body: bool) -> &'static str {
     }
 }
 
-/// Two histograms of an evaluation (`bedding eval --json`): F1 over [0, 1] and reward, each with its mean.
-pub fn eval_figure(name: &str, value: &serde_json::Value) -> Result<Figure> {
-    let summary: EvalSummary = serde_json::from_value(value.clone())
-        .context("not a bedding eval --json report (summary fields missing)")?;
-    let episodes: Vec<Episode> = serde_json::from_value(
-        value
-            .get("episode_results")
-            .cloned()
-            .context("no episode_results")?,
-    )
-    .context("episode_results: not a list of episodes")?;
-    Ok(eval_figure_of(name, &summary, &episodes))
+/// An evaluation, as the evaluation figure needs it (the summary of `bedding eval` and every episode's score).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The policy's name.
+    pub policy: String,
+    /// The target body part, as named in titles.
+    pub target: String,
+    /// Number of episodes.
+    pub episodes: u32,
+    /// Master seed.
+    pub seed: u64,
+    /// The blanket drop pose was randomised.
+    pub vary_blanket: bool,
+    /// The body shape was randomised.
+    pub vary_body: bool,
+    /// Mean F1 over the episodes.
+    pub mean_f1: f64,
+    /// Mean reward over the episodes.
+    pub mean_reward: f64,
+    /// Standard deviation of the reward.
+    pub std_reward: f64,
+    /// Episodes whose rollout diverged.
+    pub diverged: u32,
+    /// Episodes whose action was clipped to the bed.
+    pub clipped: u32,
+    /// F1 of every episode.
+    pub f1: Vec<f64>,
+    /// Reward of every episode.
+    pub rewards: Vec<f64>,
 }
 
-/// [`eval_figure`] from parsed parts.
-pub fn eval_figure_of(name: &str, summary: &EvalSummary, episodes: &[Episode]) -> Figure {
-    let f1: Vec<f64> = episodes.iter().map(|e| e.metrics.f1 as f64).collect();
-    let rewards: Vec<f64> = episodes.iter().map(|e| e.reward.total as f64).collect();
+/// Two histograms of an evaluation: F1 over [0, 1] and reward, each with its mean.
+pub fn eval_figure(name: &str, summary: &Evaluation) -> Figure {
+    let f1 = &summary.f1;
+    let rewards = &summary.rewards;
     let lo = rewards.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if lo.is_finite() && hi.is_finite() {
-        let step = super::axes::nice_step(((hi - lo) / 20.0).max(1.0));
+        let step = nice_step(((hi - lo) / 20.0).max(1.0));
         (
             (lo / step).floor() * step,
             ((hi / step).floor() + 1.0) * step,
@@ -448,9 +400,8 @@ pub fn eval_figure_of(name: &str, summary: &EvalSummary, episodes: &[Episode]) -
     } else {
         (0.0, 100.0)
     };
-    let reward_bins = (((hi - lo) / super::axes::nice_step(((hi - lo) / 20.0).max(1.0))).round()
-        as usize)
-        .clamp(1, 60);
+    let reward_bins =
+        (((hi - lo) / nice_step(((hi - lo) / 20.0).max(1.0))).round() as usize).clamp(1, 60);
     let reward_width = (hi - lo) / reward_bins as f64;
     Figure {
         title: format!(
@@ -462,7 +413,7 @@ pub fn eval_figure_of(name: &str, summary: &EvalSummary, episodes: &[Episode]) -
             conditions_text(summary.vary_blanket, summary.vary_body)
         ),
         columns: 2,
-        panel_width_px: super::PANEL_WIDTH_PX,
+        panel_width_px: PANEL_WIDTH_PX,
         panels: vec![
             Panel {
                 title: "F1 per episode".into(),
@@ -473,7 +424,7 @@ pub fn eval_figure_of(name: &str, summary: &EvalSummary, episodes: &[Episode]) -
                     label: String::new(),
                     color: PALETTE[0],
                     mark: Mark::Bars { width: 0.05 * 0.9 },
-                    points: histogram(&f1, 0.0, 1.0, 20),
+                    points: histogram(f1, 0.0, 1.0, 20),
                 }],
                 ref_lines: vec![RefLine {
                     vertical: true,
@@ -494,7 +445,7 @@ pub fn eval_figure_of(name: &str, summary: &EvalSummary, episodes: &[Episode]) -
                     mark: Mark::Bars {
                         width: reward_width * 0.9,
                     },
-                    points: histogram(&rewards, lo, hi, reward_bins),
+                    points: histogram(rewards, lo, hi, reward_bins),
                 }],
                 ref_lines: vec![RefLine {
                     vertical: true,

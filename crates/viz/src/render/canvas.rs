@@ -1,9 +1,12 @@
-//! Drawing primitives over tiny-skia: colours, dots, strokes, arrows and 8x8 bitmap text.
+//! Drawing primitives over tiny-skia: colours, dots, strokes, arrows and text in the embedded font
+//! (`crate::font`).
 
 use tiny_skia::{
-    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Rect, Stroke, StrokeDash,
-    Transform,
+    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect,
+    Stroke, StrokeDash, Transform,
 };
+
+use crate::font;
 
 /// A line segment between two pixel positions.
 pub(crate) type PxSegment = ((f32, f32), (f32, f32));
@@ -263,11 +266,48 @@ pub(crate) fn draw_arrow(pixmap: &mut Pixmap, from: (f32, f32), to: (f32, f32), 
     fill_circle(pixmap, from.0, from.1, 2.5, Rgb(0xFF, 0xFF, 0xFF).opaque());
 }
 
-pub(crate) use crate::font::text_width_px;
-use crate::font::{GLYPH_PX, fit_text, glyph};
+/// Em size of text at size step `scale` (1 small, 2 normal, 3 large), pixels: 10 px per step, which puts the
+/// capitals 7.3 px high per step.
+pub(crate) const EM_PX_PER_SCALE: f32 = 10.0;
 
-/// Draws `text` with its top-left corner at (`x`, `y`), each font pixel a `scale` x `scale`
-/// square; returns the width drawn, pixels.
+fn em_px(scale: u32) -> f32 {
+    scale.max(1) as f32 * EM_PX_PER_SCALE
+}
+
+/// Width of `text` at size step `scale`, pixels.
+pub(crate) fn text_width_px(text: &str, scale: u32) -> f32 {
+    font::text_width_px(text, em_px(scale))
+}
+
+/// Draws `text` at an em size of `size_px` with its top-left corner (the top of its capitals) at (`x`, `y`),
+/// blending the glyph coverage over the pixmap (anti-aliased, source-over).
+fn draw_text_px(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size_px: f32, color: Rgb) {
+    let (width, height) = (pixmap.width() as i32, pixmap.height() as i32);
+    let pixels = pixmap.pixels_mut();
+    font::rasterize(text, x.round(), y.round(), size_px, |px, py, coverage| {
+        if px < 0 || py < 0 || px >= width || py >= height {
+            return;
+        }
+        let pixel = &mut pixels[(py * width + px) as usize];
+        let over = |source: u8, destination: u8| -> u8 {
+            (f32::from(source) * coverage + f32::from(destination) * (1.0 - coverage)).round() as u8
+        };
+        let alpha = over(255, pixel.alpha());
+        // Premultiplied channels never exceed alpha; rounding could break that by one.
+        let blended = PremultipliedColorU8::from_rgba(
+            over(color.0, pixel.red()).min(alpha),
+            over(color.1, pixel.green()).min(alpha),
+            over(color.2, pixel.blue()).min(alpha),
+            alpha,
+        );
+        if let Some(c) = blended {
+            *pixel = c;
+        }
+    });
+}
+
+/// Draws `text` at size step `scale` with its top-left corner (the top of its capitals) at (`x`, `y`); returns
+/// the width drawn, pixels.
 pub(crate) fn draw_text(
     pixmap: &mut Pixmap,
     text: &str,
@@ -276,38 +316,12 @@ pub(crate) fn draw_text(
     scale: u32,
     color: Rgb,
 ) -> f32 {
-    let cell_px = scale as f32;
-    // Glyphs are snapped to whole pixels and drawn without anti-aliasing, so they stay crisp.
-    let (x, y) = (x.round(), y.round());
-    let ink = paint(color.opaque(), false);
-    for (column, character) in text.chars().enumerate() {
-        let left_px = x + column as f32 * GLYPH_PX * cell_px;
-        for (row, bits) in glyph(character).into_iter().enumerate() {
-            let top_px = y + row as f32 * cell_px;
-            // One rectangle per horizontal run of set bits.
-            let mut bit = 0;
-            while bit < 8 {
-                if bits & (1 << bit) == 0 {
-                    bit += 1;
-                    continue;
-                }
-                let run_start = bit;
-                while bit < 8 && bits & (1 << bit) != 0 {
-                    bit += 1;
-                }
-                let run_left_px = left_px + run_start as f32 * cell_px;
-                let run_width_px = (bit - run_start) as f32 * cell_px;
-                if let Some(rect) = Rect::from_xywh(run_left_px, top_px, run_width_px, cell_px) {
-                    pixmap.fill_rect(rect, &ink, Transform::identity(), None);
-                }
-            }
-        }
-    }
+    draw_text_px(pixmap, text, x, y, em_px(scale), color);
     text_width_px(text, scale)
 }
 
-/// Draws `text` at `scale`, dropping to smaller scales and finally truncating with "..." so
-/// that it fits in `max_width_px`.
+/// Draws `text` at size step `scale`, shrinking it (never below step 2, or the given step if smaller, so that
+/// picture captions stay legible) and finally truncating it with "..." so that it fits in `max_width_px`.
 pub(crate) fn draw_text_fitted(
     pixmap: &mut Pixmap,
     text: &str,
@@ -317,39 +331,36 @@ pub(crate) fn draw_text_fitted(
     max_width_px: f32,
     color: Rgb,
 ) {
-    // Never below scale 2 (or the given scale, if smaller): picture captions stay legible.
-    let (scale, shown) = fit_text(text, scale, scale.clamp(1, 2), max_width_px);
-    draw_text(pixmap, &shown, x, y, scale, color);
+    let (size_px, shown) =
+        font::fit_text(text, em_px(scale), em_px(scale.clamp(1, 2)), max_width_px);
+    draw_text_px(pixmap, &shown, x, y, size_px, color);
 }
 
-/// Splits `text` into lines no wider than `max_width_px` at `scale`. Runs of two or more
-/// spaces separate fields (captions align "reward ...   F1 ..." that way): lines break
-/// between fields where possible, inside a field at single spaces otherwise, and a single
-/// over-long word gets a line of its own (it is truncated when drawn).
+/// Splits `text` into lines no wider than `max_width_px` at size step `scale`. Runs of two or more spaces
+/// separate fields (captions align "reward ...   F1 ..." that way): lines break between fields where possible,
+/// inside a field at single spaces otherwise, and a single over-long word gets a line of its own (it is
+/// truncated when drawn).
 pub(crate) fn wrap_words(text: &str, scale: u32, max_width_px: f32) -> Vec<String> {
-    let max_chars = ((max_width_px / (GLYPH_PX * scale as f32)).floor() as usize).max(1);
+    let fits = |line: &str| text_width_px(line, scale) <= max_width_px;
     let mut lines: Vec<String> = Vec::new();
     let mut line = String::new();
     for (separator, field) in split_fields(text) {
-        let line_chars = line.chars().count();
-        let joined_chars = line_chars + separator.chars().count() + field.chars().count();
-        if line.is_empty() || joined_chars <= max_chars {
-            if !line.is_empty() {
-                line.push_str(separator);
-            }
-            line.push_str(field);
-            if line.chars().count() <= max_chars {
-                continue;
-            }
+        let joined = if line.is_empty() {
+            field.to_string()
+        } else {
+            format!("{line}{separator}{field}")
+        };
+        if line.is_empty() || fits(&joined) {
+            line = joined;
         } else {
             lines.push(std::mem::take(&mut line));
             line.push_str(field);
-            if line.chars().count() <= max_chars {
-                continue;
-            }
+        }
+        if fits(&line) {
+            continue;
         }
         // The line is too long even for one field: break it at single spaces.
-        let mut wrapped = wrap_at_single_spaces(&line, max_chars);
+        let mut wrapped = wrap_at_single_spaces(&line, &fits);
         line = wrapped.pop().unwrap_or_default();
         lines.extend(wrapped);
     }
@@ -378,19 +389,22 @@ fn split_fields(text: &str) -> Vec<(&str, &str)> {
     fields
 }
 
-/// Greedy word wrap of `text` at single spaces into lines of at most `max_chars`.
-fn wrap_at_single_spaces(text: &str, max_chars: usize) -> Vec<String> {
+/// Greedy word wrap of `text` at single spaces into lines that `fits` accepts (a single word that does not fit
+/// gets a line of its own).
+fn wrap_at_single_spaces(text: &str, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
     let mut lines = Vec::new();
     let mut line = String::new();
     for word in text.split(' ').filter(|word| !word.is_empty()) {
-        let joined_chars = line.chars().count() + 1 + word.chars().count();
-        if !line.is_empty() && joined_chars > max_chars {
-            lines.push(std::mem::take(&mut line));
+        if line.is_empty() {
+            line.push_str(word);
+            continue;
         }
-        if !line.is_empty() {
-            line.push(' ');
+        let joined = format!("{line} {word}");
+        if fits(&joined) {
+            line = joined;
+        } else {
+            lines.push(std::mem::replace(&mut line, word.to_string()));
         }
-        line.push_str(word);
     }
     lines.push(line);
     lines

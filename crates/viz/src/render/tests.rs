@@ -610,21 +610,27 @@ fn impossible_sizes_are_rejected() {
 #[test]
 fn long_captions_wrap_between_fields_then_at_spaces() {
     let caption = "reward -488.3 (target +100.0, head -200.0)   F1 0.34";
+    let width = |text: &str| canvas::text_width_px(text, 1);
     // Everything fits: one line, the wide field separator kept.
-    assert_eq!(canvas::wrap_words(caption, 1, 8.0 * 60.0), [caption]);
-    // Too narrow for both fields: the break falls between them, not inside "F1 0.34".
     assert_eq!(
-        canvas::wrap_words(caption, 1, 8.0 * 45.0),
-        ["reward -488.3 (target +100.0, head -200.0)", "F1 0.34"]
+        canvas::wrap_words(caption, 1, width(caption) + 1.0),
+        [caption]
+    );
+    // Too narrow for both fields: the break falls between them, not inside "F1 0.34".
+    let first_field = "reward -488.3 (target +100.0, head -200.0)";
+    assert_eq!(
+        canvas::wrap_words(caption, 1, width(first_field) + 1.0),
+        [first_field, "F1 0.34"]
     );
     // Too narrow for a field: it wraps at single spaces, each line within the width.
-    let lines = canvas::wrap_words(caption, 1, 8.0 * 20.0);
+    let narrow = width("(target +100.0, head") + 1.0;
+    let lines = canvas::wrap_words(caption, 1, narrow);
     assert_eq!(
         lines,
         ["reward -488.3", "(target +100.0, head", "-200.0)   F1 0.34"]
     );
     for line in &lines {
-        assert!(canvas::text_width_px(line, 1) <= 160.0);
+        assert!(width(line) <= narrow);
     }
     assert!(canvas::wrap_words("   ", 2, 100.0).is_empty());
 }
