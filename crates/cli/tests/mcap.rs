@@ -401,7 +401,8 @@ fn the_full_size_demo_replay_is_at_most_three_megabytes() {
     // 33.8 MB of uncompressed JSON before the protobuf messages and zstd chunks.
     assert!(bytes.len() <= 3_000_000, "{} bytes", bytes.len());
     let messages = decode(&bytes);
-    assert!(messages.len() > 3 * 90, "{} messages", messages.len());
+    // One transform and one scene per frame (95 frames), plus the body-point updates.
+    assert!(messages.len() > 2 * 90, "{} messages", messages.len());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

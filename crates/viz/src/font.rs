@@ -35,7 +35,7 @@ pub(crate) fn cap_height_px(size_px: f32) -> f32 {
     let units = f.units_per_em().unwrap_or(2048.0);
     let cap = f
         .outline(f.glyph_id('H'))
-        .map_or(0.729 * units, |o| o.bounds.max.y - o.bounds.min.y);
+        .map_or(0.729 * units, |o| (o.bounds.max.y - o.bounds.min.y).abs());
     size_px * cap / units
 }
 
