@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use cli::config::Config;
-use cli::render::{PointState, RolloutPicture, render_rollout_png};
+use viz::render::{PointState, RolloutPicture, render_rollout_png};
 use human::{PointClass, Target};
 use task::{Outcome, Rollout, Scene, TaskConfig};
 
