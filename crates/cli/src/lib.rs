@@ -1,19 +1,21 @@
 //! The `bedding` command line: a thin library behind the binary.
 //!
-//! This is the only crate that touches files, stdout, stderr, threads or the environment. Each subcommand lives in
-//! `commands/`; [`run`] parses the flags, loads and validates the configuration and dispatches.
+//! The front end of the `bedding` library: flags, signals to stop tokens, progress bars, printing and exit codes.
+//! Each subcommand lives in `commands/` as a thin adapter over the library; [`run`] parses the flags, loads the
+//! configuration and dispatches.
 
 #![forbid(unsafe_code)]
 
 mod args;
 mod commands;
-pub mod config;
-mod datafile;
 mod font;
-pub mod io;
 pub mod plot;
 pub mod render;
 pub mod replay;
+mod signals;
+
+/// The configuration tree (the library's; re-exported for the tests and scripts that load configs).
+pub use bedding::config;
 
 use std::ffi::OsString;
 use std::process::ExitCode;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use policy::data::{Header, RolloutRecord};
+use bedding::dataset::{Header, RolloutRecord};
 
 mod common;
 use common::ok;

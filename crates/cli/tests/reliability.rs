@@ -15,9 +15,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use bedding::collect::Limit;
+use bedding::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use human::Target;
-use policy::collect::Limit;
-use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use rand::{RngExt, SeedableRng};
 use task::{Counts, Reward};
 
@@ -183,7 +183,7 @@ fn model_nan_weight() -> Vec<u8> {
 /// A model file whose bedding metadata claims another format version.
 fn model_other_version() -> Vec<u8> {
     let (mut header, data) = split_safetensors(&model_bytes());
-    let key = policy::model::METADATA_KEY;
+    let key = bedding::model::METADATA_KEY;
     let mut meta: serde_json::Value =
         serde_json::from_str(header["__metadata__"][key].as_str().unwrap()).unwrap();
     meta["format_version"] = serde_json::json!(7);

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use policy::collect::Limit;
-use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
+use bedding::collect::Limit;
+use bedding::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use task::{Counts, Reward};
 
 mod common;
@@ -99,10 +99,10 @@ fn train_writes_a_model_and_a_log_and_reports_json() {
     let model = d.join("legs.safetensors");
     assert_eq!(v["model"], model.display().to_string());
     let bytes = std::fs::read(&model).unwrap();
-    let m = policy::model::Model::from_bytes(&bytes).unwrap();
+    let m = bedding::model::Model::from_bytes(&bytes).unwrap();
     assert_eq!(
         m.metadata().data.file_fnv1a,
-        policy::data::fnv1a_hex(&std::fs::read(&data).unwrap())
+        bedding::dataset::fnv1a_hex(&std::fs::read(&data).unwrap())
     );
     let log = std::fs::read_to_string(d.join("legs.train.csv")).unwrap();
     let lines: Vec<&str> = log.lines().collect();

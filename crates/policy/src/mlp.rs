@@ -15,12 +15,11 @@
 use candle_core::{DType, Device, Tensor, Var};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-use task::OBSERVATION_LEN;
 
 /// Width of the input (the 12-number pose observation).
-pub const INPUT_DIM: usize = OBSERVATION_LEN;
+pub const INPUT_DIM: usize = crate::OBSERVATION_DIM;
 /// Width of the output (the normalised action gx, gy, rx, ry).
-pub const OUTPUT_DIM: usize = 4;
+pub const OUTPUT_DIM: usize = crate::ACTION_DIM;
 /// Layer widths from input to output (reference.md §10).
 pub const LAYER_SIZES: [usize; 4] = [INPUT_DIM, 32, 32, OUTPUT_DIM];
 /// Activation after each dense layer (reference.md §10).

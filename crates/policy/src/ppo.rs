@@ -22,28 +22,22 @@
 use std::collections::HashMap;
 
 use candle_core::{D, Device, Tensor, Var};
-use human::Target;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
-use task::{Action, Observation, Scene, SceneSpec, TaskConfig, rollout};
 
-use crate::data::pose_seed;
+use crate::random::{derive_seed, shuffle};
 
 /// Width of the observation.
-pub const OBS_DIM: usize = task::OBSERVATION_LEN;
+pub const OBS_DIM: usize = crate::OBSERVATION_DIM;
 /// Width of the action (gx, gy, rx, ry, normalised).
-pub const ACT_DIM: usize = 4;
+pub const ACT_DIM: usize = crate::ACTION_DIM;
 /// Width of each hidden layer (reference.md §11: `fcnet_hiddens = [50, 50]`).
 pub const HIDDEN: usize = 50;
 /// Floor of the advantage standard deviation in the batch standardisation (RLlib's 1e-4, optimizers.md §3.5).
 pub const ADVANTAGE_STD_FLOOR: f64 = 1e-4;
-/// XOR-ed into the PPO seed for the training scenes ("ppo pose" in ASCII), so they differ from collection and
-/// evaluation poses.
-pub const PPO_POSE_SALT: u64 = 0x7070_6f20_706f_7365;
 /// Salt of the per-iteration action-noise stream.
 const SAMPLE_SALT: u64 = 0x7361_6d70_6c65_0001;
 /// Salt of the per-iteration minibatch-shuffle stream.
@@ -199,20 +193,25 @@ impl PpoConfig {
 
     /// Rejects nonsense values.
     pub fn validate(&self) -> Result<(), PpoError> {
-        let bad = |m: String| Err(PpoError::InvalidConfig(m));
+        let bad =
+            |field: &'static str, problem: String| Err(PpoError::InvalidSetting { field, problem });
         if self.rollouts_per_iteration < 2 {
             return bad(
-                "rollouts_per_iteration must be at least 2 (advantages are standardised)".into(),
+                "rollouts_per_iteration",
+                "must be at least 2 (advantages are standardised)".into(),
             );
         }
         if self.epochs == 0 {
-            return bad("epochs must be at least 1".into());
+            return bad("epochs", "must be at least 1".into());
         }
         if self.minibatch_size == 0 || self.minibatch_size > self.rollouts_per_iteration {
-            return bad(format!(
-                "minibatch_size must be in 1..={}, got {}",
-                self.rollouts_per_iteration, self.minibatch_size
-            ));
+            return bad(
+                "minibatch_size",
+                format!(
+                    "must be in 1..={}, got {}",
+                    self.rollouts_per_iteration, self.minibatch_size
+                ),
+            );
         }
         let positive = [
             ("learning_rate", self.learning_rate),
@@ -222,12 +221,12 @@ impl PpoConfig {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{name} must be finite and positive, got {v}"));
+                return bad(name, format!("must be finite and positive, got {v}"));
             }
         }
         for (name, v) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-                return bad(format!("{name} must be in [0, 1), got {v}"));
+                return bad(name, format!("must be in [0, 1), got {v}"));
             }
         }
         for (name, v) in [
@@ -235,7 +234,7 @@ impl PpoConfig {
             ("value_coeff", self.value_coeff),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return bad(format!("{name} must be finite and non-negative, got {v}"));
+                return bad(name, format!("must be finite and non-negative, got {v}"));
             }
         }
         for (name, v) in [
@@ -245,16 +244,20 @@ impl PpoConfig {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)
             {
-                return bad(format!(
-                    "{name} must be finite and positive when set, got {v}"
-                ));
+                return bad(
+                    name,
+                    format!("must be finite and positive when set, got {v}"),
+                );
             }
         }
         if !(self.initial_log_std.is_finite() && self.initial_log_std.abs() <= 5.0) {
-            return bad(format!(
-                "initial_log_std must be finite and within [-5, 5], got {}",
-                self.initial_log_std
-            ));
+            return bad(
+                "initial_log_std",
+                format!(
+                    "must be finite and within [-5, 5], got {}",
+                    self.initial_log_std
+                ),
+            );
         }
         Ok(())
     }
@@ -266,6 +269,15 @@ pub enum PpoError {
     /// A hyperparameter is out of range.
     #[error("invalid ppo config: {0}")]
     InvalidConfig(String),
+    /// A setting is out of range: the field (as named in the configuration) and what is wrong with it, so a front
+    /// end can name its own flag for the field.
+    #[error("invalid ppo config: {field} {problem}")]
+    InvalidSetting {
+        /// The field, as named in the configuration.
+        field: &'static str,
+        /// What is wrong, starting with a verb ("must be at least 1", "is 0, must be ...").
+        problem: String,
+    },
     /// An episode could not be run.
     #[error("rollout {index}: {message}")]
     Episode {
@@ -301,43 +313,6 @@ pub trait Episodes: Sync {
     fn step(&self, context: &Self::Context, action: [f32; ACT_DIM]) -> Result<StepOutcome, String>;
 }
 
-/// The bedding task: episode `index` is a fresh random pose with scene seed
-/// `pose_seed(seed ^ PPO_POSE_SALT, index)`.
-#[derive(Clone, Debug)]
-pub struct BeddingEpisodes {
-    /// Simulator configuration.
-    pub task: TaskConfig,
-    /// Target and randomisation.
-    pub spec: SceneSpec,
-    /// Master seed of the training poses.
-    pub seed: u64,
-}
-
-impl BeddingEpisodes {
-    /// The scene seed of rollout `index`.
-    pub fn scene_seed(&self, index: u64) -> u64 {
-        pose_seed(self.seed ^ PPO_POSE_SALT, index)
-    }
-}
-
-impl Episodes for BeddingEpisodes {
-    type Context = Scene;
-    fn reset(&self, index: u64) -> Result<(Scene, [f32; OBS_DIM]), String> {
-        let scene = Scene::build(&self.task, self.spec, self.scene_seed(index))
-            .map_err(|e| e.to_string())?;
-        let obs = scene.observation.0;
-        Ok((scene, obs))
-    }
-    fn step(&self, scene: &Scene, action: [f32; ACT_DIM]) -> Result<StepOutcome, String> {
-        let action = Action::new(action).map_err(|e| e.to_string())?;
-        let r = rollout(scene, &action);
-        Ok(StepOutcome {
-            reward: r.reward.total,
-            f1: Some(r.metrics.f1),
-        })
-    }
-}
-
 /// One dense layer, `y = x Wᵀ + b` with `W` `[out, in]` (PyTorch convention).
 #[derive(Clone, Debug)]
 struct Dense {
@@ -370,7 +345,7 @@ fn normc(rng: &mut impl Rng, fan_in: usize, fan_out: usize, std: f64) -> Vec<f32
 pub type Gaussian = ([f32; ACT_DIM], [f32; ACT_DIM]);
 
 /// A named parameter tensor: name, shape, values.
-type Named = (String, Vec<usize>, Vec<f32>);
+pub type Named = (String, Vec<usize>, Vec<f32>);
 
 fn var(values: &[f32], shape: &[usize]) -> candle_core::Result<Var> {
     Var::from_tensor(&Tensor::from_slice(values, shape, &Device::Cpu)?)
@@ -586,7 +561,8 @@ impl Actor {
         v
     }
 
-    fn named(&self) -> candle_core::Result<Vec<Named>> {
+    /// The actor's tensors as (name, shape `[out, in]`, values), the model file's layout.
+    pub fn named(&self) -> candle_core::Result<Vec<Named>> {
         let mut out = self.tower.named("actor")?;
         if let Some(l) = &self.free_log_std {
             out.push(("actor.log_std".into(), vec![ACT_DIM], values(l)?));
@@ -594,7 +570,8 @@ impl Actor {
         Ok(out)
     }
 
-    fn from_named(
+    /// The actor of tensors named as [`Actor::named`] gives them; an error names a missing or malformed tensor.
+    pub fn from_named(
         kind: LogStd,
         squash: Squash,
         map: &HashMap<String, (Vec<usize>, Vec<f32>)>,
@@ -896,7 +873,7 @@ pub struct Ppo {
 }
 
 fn seeded(seed: u64, salt: u64, k: u64) -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(pose_seed(seed ^ salt, k))
+    ChaCha8Rng::seed_from_u64(derive_seed(seed ^ salt, k))
 }
 
 fn private_pool() -> Result<rayon::ThreadPool, PpoError> {
@@ -1432,193 +1409,6 @@ fn mean_std(x: &[f64]) -> (f64, f64) {
 }
 
 /// Fisher–Yates shuffle (Durstenfeld 1964), drawing from `rng` from the last position down.
-fn shuffle(order: &mut [u32], rng: &mut impl Rng) {
-    for i in (1..order.len()).rev() {
-        let j = rng.random_range(0..=i);
-        order.swap(i, j);
-    }
-}
-
-/// The `format` field of a PPO model file's metadata.
-pub const PPO_MODEL_FORMAT: &str = "bedding-ppo";
-/// Version of the PPO model file layout.
-pub const PPO_MODEL_FORMAT_VERSION: u32 = 1;
-
-/// What a PPO model file says about itself.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PpoModelMetadata {
-    /// Always [`PPO_MODEL_FORMAT`].
-    pub format: String,
-    /// Always [`PPO_MODEL_FORMAT_VERSION`].
-    pub format_version: u32,
-    /// Version of bedding that trained it.
-    pub bedding_version: String,
-    /// The body part the policy uncovers.
-    pub target: Target,
-    /// The preset the run started from, if any.
-    pub preset: Option<Preset>,
-    /// The hyperparameters.
-    pub config: PpoConfig,
-    /// The PPO seed.
-    pub seed: u64,
-    /// Iterations trained.
-    pub iterations: u32,
-    /// Rollouts trained on.
-    pub rollouts: u64,
-    /// Mean batch reward of the last iteration.
-    pub final_mean_reward: Option<f64>,
-    /// Mean batch F1 of the last iteration.
-    pub final_mean_f1: Option<f64>,
-}
-
-/// A trained PPO actor with its metadata: a `.safetensors` file (tensors `actor.{0,2,4}.{weight,bias}` `[out, in]`
-/// plus `actor.log_std` for a free log-std) whose `__metadata__["bedding"]` is [`PpoModelMetadata`] JSON.
-#[derive(Clone, Debug)]
-pub struct PpoModel {
-    actor: Actor,
-    metadata: PpoModelMetadata,
-}
-
-impl PpoModel {
-    /// The model of a run's current actor.
-    pub fn from_run(run: &Ppo, target: Target, preset: Option<Preset>) -> PpoModel {
-        let last = run.log.last();
-        PpoModel {
-            actor: run.actor.clone(),
-            metadata: PpoModelMetadata {
-                format: PPO_MODEL_FORMAT.into(),
-                format_version: PPO_MODEL_FORMAT_VERSION,
-                bedding_version: env!("CARGO_PKG_VERSION").into(),
-                target,
-                preset,
-                config: run.config.clone(),
-                seed: run.seed,
-                iterations: run.iteration,
-                rollouts: run.rollouts,
-                final_mean_reward: last.map(|l| l.mean_reward),
-                final_mean_f1: last.and_then(|l| l.mean_f1),
-            },
-        }
-    }
-
-    /// The actor.
-    pub fn actor(&self) -> &Actor {
-        &self.actor
-    }
-
-    /// The metadata.
-    pub fn metadata(&self) -> &PpoModelMetadata {
-        &self.metadata
-    }
-
-    /// The deterministic action (squashed mean).
-    pub fn act(&self, observation: &Observation) -> Result<Action, PpoError> {
-        let a = self.actor.mean_action(&observation.0)?;
-        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
-    }
-
-    /// A sampled action (the reference's RLlib `compute_action` with exploration).
-    pub fn act_sampled(
-        &self,
-        observation: &Observation,
-        rng: &mut impl Rng,
-    ) -> Result<Action, PpoError> {
-        let a = self.actor.sample_action(&observation.0, rng)?;
-        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
-    }
-
-    /// A sampled action with noise from ChaCha8 stream [`crate::evaluate::STREAM_PPO_SAMPLE`] of `seed`.
-    pub fn act_seeded(&self, observation: &Observation, seed: u64) -> Result<Action, PpoError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(crate::evaluate::STREAM_PPO_SAMPLE);
-        self.act_sampled(observation, &mut rng)
-    }
-
-    /// The file's bytes.
-    pub fn to_bytes(&self) -> Result<Vec<u8>, PpoError> {
-        let named = self.actor.named()?;
-        let bytes: Vec<Vec<u8>> = named
-            .iter()
-            .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
-            .collect();
-        let views = named
-            .iter()
-            .zip(&bytes)
-            .map(|((name, shape, _), b)| {
-                TensorView::new(Dtype::F32, shape.clone(), b)
-                    .map(|v| (name.clone(), v))
-                    .map_err(|e| PpoError::Format(format!("{e:?}")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let json =
-            serde_json::to_string(&self.metadata).map_err(|e| PpoError::Format(e.to_string()))?;
-        let info = Some(HashMap::from([(
-            crate::model::METADATA_KEY.to_string(),
-            json,
-        )]));
-        safetensors::tensor::serialize(views, &info).map_err(|e| PpoError::Format(format!("{e:?}")))
-    }
-
-    /// Parses and checks a PPO model file.
-    pub fn from_bytes(bytes: &[u8]) -> Result<PpoModel, PpoError> {
-        let (_, header) = SafeTensors::read_metadata(bytes)
-            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
-        let text = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(crate::model::METADATA_KEY))
-            .ok_or_else(|| {
-                PpoError::Format(
-                    "no \"bedding\" entry in __metadata__ (not a bedding model)".into(),
-                )
-            })?;
-        let metadata: PpoModelMetadata = serde_json::from_str(text)
-            .map_err(|e| PpoError::Format(format!("ppo model metadata: {e}")))?;
-        if metadata.format != PPO_MODEL_FORMAT
-            || metadata.format_version != PPO_MODEL_FORMAT_VERSION
-        {
-            return Err(PpoError::Format(format!(
-                "model format {:?} version {}, expected {PPO_MODEL_FORMAT:?} version {PPO_MODEL_FORMAT_VERSION}",
-                metadata.format, metadata.format_version
-            )));
-        }
-        metadata.config.validate()?;
-        let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
-        let mut map = HashMap::new();
-        for (name, view) in st.tensors() {
-            if view.dtype() != Dtype::F32 {
-                return Err(PpoError::Format(format!(
-                    "tensor {name} is {:?}, expected F32",
-                    view.dtype()
-                )));
-            }
-            let v: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
-            map.insert(name, (view.shape().to_vec(), v));
-        }
-        let actor = Actor::from_named(metadata.config.log_std, metadata.config.squash, &map)?;
-        Ok(PpoModel { actor, metadata })
-    }
-
-    /// Whether `bytes` carry a PPO model's metadata (so a loader can pick the format).
-    pub fn is_ppo_file(bytes: &[u8]) -> bool {
-        SafeTensors::read_metadata(bytes)
-            .ok()
-            .and_then(|(_, h)| {
-                h.metadata()
-                    .as_ref()
-                    .and_then(|m| m.get(crate::model::METADATA_KEY))
-                    .cloned()
-            })
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .is_some_and(|v| v.get("format").and_then(|f| f.as_str()) == Some(PPO_MODEL_FORMAT))
-    }
-}
 
 #[cfg(test)]
 mod tests {

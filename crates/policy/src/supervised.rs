@@ -4,28 +4,32 @@
 //! as Keras's `mse`), Adam (lr 1e-3, β1 0.9, β2 0.999, ε 1e-7), batch 8, 100 epochs, shuffled every epoch. Added
 //! here: a seeded held-out split by pose, optional input standardisation, an optional best-action-per-pose filter.
 //!
-//! Determinism: the initialisation, the split and the shuffles draw from ChaCha8 streams of the seed
-//! ([`STREAM_INIT`], [`STREAM_SPLIT`], [`STREAM_SHUFFLE`]), and all candle work runs on a private one-thread rayon
+//! Determinism: the initialisation, the split and the shuffles draw from three ChaCha8 streams of the seed
+//! ([`TrainStreams`]), and all candle work runs on a private one-thread rayon
 //! pool, so the same pairs, configuration and seed give the same weights bit for bit whatever the caller's thread
 //! count.
 
-use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 
 use candle_core::{Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::data::RolloutRecord;
 use crate::mlp::{INPUT_DIM, InputNormalisation, Mlp, MlpError, OUTPUT_DIM};
+use crate::random::shuffle;
 
-/// ChaCha8 stream of the weight initialisation.
-pub const STREAM_INIT: u64 = 11;
-/// ChaCha8 stream of the held-out split.
-pub const STREAM_SPLIT: u64 = 12;
-/// ChaCha8 stream of the per-epoch shuffles.
-pub const STREAM_SHUFFLE: u64 = 13;
+/// The ChaCha8 stream ids of the training seed's three draws (the caller's registry owns the ids).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TrainStreams {
+    /// Stream of the weight initialisation.
+    pub init: u64,
+    /// Stream of the held-out split.
+    pub split: u64,
+    /// Stream of the per-epoch shuffles.
+    pub shuffle: u64,
+}
 /// Fewest training pairs a model is trained on.
 pub const MIN_TRAIN_PAIRS: usize = 2;
 
@@ -84,6 +88,15 @@ pub enum TrainError {
     /// A configuration value is out of range; the message names the field.
     #[error("invalid train config: {0}")]
     InvalidConfig(String),
+    /// A setting is out of range: the field (as named in the configuration) and what is wrong with it, so a front
+    /// end can name its own flag for the field.
+    #[error("invalid train config: {field} {problem}")]
+    InvalidSetting {
+        /// The field, as named in the configuration.
+        field: &'static str,
+        /// What is wrong, starting with a verb ("must be at least 1", "is 0, must be ...").
+        problem: String,
+    },
     /// Too few pairs remain after the filter and the split.
     #[error(
         "only {train} training pair(s) (of {selected} selected, {holdout} held out) pass the filter {filter}; at least {MIN_TRAIN_PAIRS} are needed"
@@ -111,6 +124,9 @@ pub enum TrainError {
     /// The network failed.
     #[error(transparent)]
     Mlp(#[from] MlpError),
+    /// The caller's epoch callback asked to stop.
+    #[error("training stopped by the caller")]
+    Stopped,
 }
 
 impl From<candle_core::Error> for TrainError {
@@ -122,38 +138,43 @@ impl From<candle_core::Error> for TrainError {
 impl TrainConfig {
     /// Rejects nonsense values.
     pub fn validate(&self) -> Result<(), TrainError> {
-        let bad = |m: String| Err(TrainError::InvalidConfig(m));
+        let bad = |field: &'static str, problem: String| {
+            Err(TrainError::InvalidSetting { field, problem })
+        };
         if self.epochs == 0 {
-            return bad("epochs must be at least 1".into());
+            return bad("epochs", "must be at least 1".into());
         }
         if self.batch_size == 0 {
-            return bad("batch_size must be at least 1".into());
+            return bad("batch_size", "must be at least 1".into());
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad(format!(
-                "learning_rate is {}, must be a positive number",
-                self.learning_rate
-            ));
+            return bad(
+                "learning_rate",
+                format!("is {}, must be a positive number", self.learning_rate),
+            );
         }
         for (name, v) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-                return bad(format!("{name} is {v}, must be in [0, 1)"));
+                return bad(name, format!("is {v}, must be in [0, 1)"));
             }
         }
         if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
-            return bad(format!(
-                "epsilon is {}, must be a positive number",
-                self.epsilon
-            ));
+            return bad(
+                "epsilon",
+                format!("is {}, must be a positive number", self.epsilon),
+            );
         }
         if !self.min_reward.is_finite() {
-            return bad(format!("min_reward is {}, must be finite", self.min_reward));
+            return bad(
+                "min_reward",
+                format!("is {}, must be finite", self.min_reward),
+            );
         }
         if !(self.holdout_fraction.is_finite() && (0.0..1.0).contains(&self.holdout_fraction)) {
-            return bad(format!(
-                "holdout_fraction is {}, must be in [0, 1)",
-                self.holdout_fraction
-            ));
+            return bad(
+                "holdout_fraction",
+                format!("is {}, must be in [0, 1)", self.holdout_fraction),
+            );
         }
         Ok(())
     }
@@ -179,33 +200,6 @@ pub struct Pair {
     pub action: [f32; OUTPUT_DIM],
     /// Reward of the rollout, reward points.
     pub reward: f32,
-}
-
-/// The training pairs of `records`: completed rollouts with reward strictly above `min_reward`, in file order;
-/// with `best_per_pose`, only the best of each pose (the first of equal rewards), in pose order.
-pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: bool) -> Vec<Pair> {
-    let kept = records
-        .iter()
-        .filter(|r| r.outcome == "completed" && r.reward.total > min_reward)
-        .map(|r| Pair {
-            pose: r.pose,
-            observation: r.observation,
-            action: r.action,
-            reward: r.reward.total,
-        });
-    if !best_per_pose {
-        return kept.collect();
-    }
-    let mut best: BTreeMap<u64, Pair> = BTreeMap::new();
-    for p in kept {
-        match best.get(&p.pose) {
-            Some(b) if b.reward >= p.reward => {}
-            _ => {
-                best.insert(p.pose, p);
-            }
-        }
-    }
-    best.into_values().collect()
 }
 
 /// The pairs split by pose into training and held-out sets.
@@ -247,14 +241,6 @@ pub fn split_by_pose(pairs: &[Pair], fraction: f64, rng: &mut impl Rng) -> Split
     }
 }
 
-/// Fisher-Yates shuffle (Knuth vol. 2, algorithm P) with our generator, so the permutation depends only on it.
-fn shuffle<T>(items: &mut [T], rng: &mut impl Rng) {
-    for i in (1..items.len()).rev() {
-        let j = rng.random_range(0..=i);
-        items.swap(i, j);
-    }
-}
-
 /// The errors after one epoch.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpochLog {
@@ -280,12 +266,14 @@ pub struct Trained {
 }
 
 /// Trains the paper's network on `pairs` with `config`; `seed` drives initialisation, split and shuffles.
-/// `on_epoch` sees each epoch's errors as they are measured (for progress reports).
+/// `on_epoch` sees each epoch's errors as they are measured (for progress reports); returning
+/// `ControlFlow::Break` stops the training after that epoch with [`TrainError::Stopped`].
 pub fn train(
     pairs: &[Pair],
     config: &TrainConfig,
     seed: u64,
-    on_epoch: impl FnMut(&EpochLog) + Send,
+    streams: TrainStreams,
+    on_epoch: impl FnMut(&EpochLog) -> ControlFlow<()> + Send,
 ) -> Result<Trained, TrainError> {
     config.validate()?;
     for (index, p) in pairs.iter().enumerate() {
@@ -315,7 +303,7 @@ pub fn train(
         rng.set_stream(s);
         rng
     };
-    let split = split_by_pose(pairs, config.holdout_fraction, &mut stream(STREAM_SPLIT));
+    let split = split_by_pose(pairs, config.holdout_fraction, &mut stream(streams.split));
     if split.train.len() < MIN_TRAIN_PAIRS {
         return Err(TrainError::TooFewPairs {
             train: split.train.len(),
@@ -334,8 +322,8 @@ pub fn train(
         fit(
             &split,
             config,
-            &mut stream(STREAM_INIT),
-            &mut stream(STREAM_SHUFFLE),
+            &mut stream(streams.init),
+            &mut stream(streams.shuffle),
             on_epoch,
         )
     })?;
@@ -352,7 +340,7 @@ fn fit(
     config: &TrainConfig,
     init_rng: &mut ChaCha8Rng,
     shuffle_rng: &mut ChaCha8Rng,
-    mut on_epoch: impl FnMut(&EpochLog),
+    mut on_epoch: impl FnMut(&EpochLog) -> ControlFlow<()>,
 ) -> Result<(Mlp, Vec<EpochLog>, u64), TrainError> {
     let inputs: Vec<[f32; INPUT_DIM]> = split.train.iter().map(|p| p.observation).collect();
     let normalisation = if config.standardise {
@@ -404,8 +392,11 @@ fn fit(
             train_mse: mse(&train_x, &train_y)?,
             holdout_mse: holdout.as_ref().map(|(x, y)| mse(x, y)).transpose()?,
         };
-        on_epoch(&entry);
+        let flow = on_epoch(&entry);
         log.push(entry);
+        if flow.is_break() {
+            return Err(TrainError::Stopped);
+        }
     }
     Ok((mlp, log, steps))
 }
@@ -418,6 +409,14 @@ fn targets(pairs: &[Pair]) -> candle_core::Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::RngExt;
+
+    /// The ids bedding's registry (`task::seeds`) gives these streams.
+    const STREAMS: TrainStreams = TrainStreams {
+        init: 11,
+        split: 12,
+        shuffle: 13,
+    };
 
     /// Pairs from a fixed random teacher y = tanh(A x), one pair per pose.
     fn teacher_pairs(n: usize, seed: u64) -> Vec<Pair> {
@@ -455,7 +454,14 @@ mod tests {
     #[test]
     fn training_drives_the_loss_down_on_a_teacher_mapping() {
         let pairs = teacher_pairs(200, 1);
-        let t = train(&pairs, &quick(40), 7, |_| {}).unwrap();
+        let t = train(
+            &pairs,
+            &quick(40),
+            7,
+            STREAMS,
+            |_| ControlFlow::Continue(()),
+        )
+        .unwrap();
         let first = t.log[0];
         let last = *t.log.last().unwrap();
         assert!(
@@ -479,11 +485,13 @@ mod tests {
     fn same_seed_gives_identical_weights_and_another_seed_does_not() {
         let pairs = teacher_pairs(40, 2);
         let run = |seed| {
-            train(&pairs, &quick(3), seed, |_| {})
-                .unwrap()
-                .mlp
-                .parameters()
-                .unwrap()
+            train(&pairs, &quick(3), seed, STREAMS, |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap()
+            .mlp
+            .parameters()
+            .unwrap()
         };
         let a = run(5);
         assert_eq!(a, run(5));
@@ -493,7 +501,7 @@ mod tests {
     #[test]
     fn training_in_a_busy_two_thread_pool_gives_the_same_bits() {
         let pairs = teacher_pairs(40, 3);
-        let alone = train(&pairs, &quick(3), 1, |_| {})
+        let alone = train(&pairs, &quick(3), 1, STREAMS, |_| ControlFlow::Continue(()))
             .unwrap()
             .mlp
             .parameters()
@@ -503,7 +511,7 @@ mod tests {
             .build()
             .unwrap();
         let in_pool = pool.install(|| {
-            train(&pairs, &quick(3), 1, |_| {})
+            train(&pairs, &quick(3), 1, STREAMS, |_| ControlFlow::Continue(()))
                 .unwrap()
                 .mlp
                 .parameters()
@@ -548,7 +556,9 @@ mod tests {
     #[test]
     fn too_few_pairs_is_an_error_naming_the_count_and_the_filter() {
         let pairs = teacher_pairs(2, 5);
-        let e = train(&pairs, &quick(1), 1, |_| {}).unwrap_err().to_string();
+        let e = train(&pairs, &quick(1), 1, STREAMS, |_| ControlFlow::Continue(()))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("only 1 training pair(s)") && e.contains("reward > 90"),
             "{e}"
@@ -558,7 +568,9 @@ mod tests {
             best_per_pose: true,
             ..quick(1)
         };
-        let e = train(&pairs[..1], &cfg, 1, |_| {}).unwrap_err().to_string();
+        let e = train(&pairs[..1], &cfg, 1, STREAMS, |_| ControlFlow::Continue(()))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("only 1") && e.contains("best per pose"), "{e}");
         assert!(
             train(
@@ -568,7 +580,8 @@ mod tests {
                     ..quick(1)
                 },
                 1,
-                |_| {}
+                STREAMS,
+                |_| ControlFlow::Continue(())
             )
             .is_ok()
         );
@@ -578,12 +591,14 @@ mod tests {
     fn bad_pairs_and_bad_configs_are_refused() {
         let mut pairs = teacher_pairs(4, 6);
         pairs[2].observation[3] = f32::NAN;
-        let e = train(&pairs, &quick(1), 1, |_| {}).unwrap_err().to_string();
+        let e = train(&pairs, &quick(1), 1, STREAMS, |_| ControlFlow::Continue(()))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("pair 2") && e.contains("observation[3]"), "{e}");
         pairs[2].observation[3] = 0.0;
         pairs[1].action[0] = 1.5;
         assert!(
-            train(&pairs, &quick(1), 1, |_| {})
+            train(&pairs, &quick(1), 1, STREAMS, |_| ControlFlow::Continue(()))
                 .unwrap_err()
                 .to_string()
                 .contains("action[0]")
@@ -655,7 +670,7 @@ mod tests {
             holdout_fraction: 0.0,
             ..quick(2)
         };
-        let t = train(&pairs, &cfg, 1, |_| {}).unwrap();
+        let t = train(&pairs, &cfg, 1, STREAMS, |_| ControlFlow::Continue(())).unwrap();
         let InputNormalisation::Standardise { mean, std } = t.mlp.input() else {
             panic!("standardised")
         };

@@ -23,6 +23,7 @@ mod observation;
 pub mod reward;
 mod rollout;
 mod scene;
+pub mod seeds;
 
 pub use action::{ACTION_COMPONENTS, Action, ActionError};
 pub use bed::Bed;
@@ -36,7 +37,5 @@ pub use rollout::{
     Outcome, Phase, PhaseSteps, Rollout, StepView, move_schedule, nearest_vertices, rollout,
     rollout_observed,
 };
-pub use scene::{
-    BlanketPose, PoseMode, STREAM_BLANKET, STREAM_BODY, STREAM_DROP_JITTER, STREAM_POSE, Scene,
-    SceneError, SceneSpec, rms_speed_m_s,
-};
+pub use scene::{BlanketPose, PoseMode, Scene, SceneError, SceneSpec, rms_speed_m_s};
+pub use seeds::{STREAM_BLANKET, STREAM_BODY, STREAM_DROP_JITTER, STREAM_POSE};

@@ -4,7 +4,7 @@
 //! rather than once per rollout as in the reference (physics.md section 0, "Caching").
 //!
 //! Randomness: one seed per scene. The pose, the body shape and the blanket pose each draw from their own ChaCha8
-//! stream of that seed, so turning `--vary-blanket` on does not change the pose of the same seed.
+//! stream of that seed ([`crate::seeds`]), so turning `--vary-blanket` on does not change the pose of the same seed.
 
 use cloth::{ClothMesh, ClothState, CollisionWorld, Solver, Vec3};
 use human::{Body, BodyPoints, BodyShape, PointClass, Pose, Target};
@@ -12,16 +12,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::seeds::{STREAM_BLANKET, STREAM_BODY, STREAM_DROP_JITTER, STREAM_POSE};
 use crate::{ConfigError, Counts, Observation, TaskConfig, coverage, reward};
-
-/// ChaCha stream of the human pose.
-pub const STREAM_POSE: u64 = 1;
-/// ChaCha stream of the body shape.
-pub const STREAM_BODY: u64 = 2;
-/// ChaCha stream of the blanket pose.
-pub const STREAM_BLANKET: u64 = 3;
-/// ChaCha stream of the pre-drop jitter (`blanket.drop_jitter_m`).
-pub const STREAM_DROP_JITTER: u64 = 4;
 
 /// How the human pose is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

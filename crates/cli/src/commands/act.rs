@@ -1,14 +1,14 @@
 //! `bedding act`: a trained policy's grasp and release points for one observed pose, in metres in the bed frame
 //! (for a real robot, reference.md §12).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
-use policy::model::{Model, parse_observation};
+use anyhow::Result;
+use bedding::config::Config;
+use bedding::model::parse_observation;
+use bedding::policy::{LoadOptions, load_policy};
 use serde_json::json;
-
-use crate::config::Config;
 
 /// Flags of `bedding act`.
 #[derive(Debug, clap::Args)]
@@ -28,32 +28,40 @@ pub struct ActArgs {
     pub sample: bool,
 }
 
-/// Reads and checks a model file; with `target`, also refuses a model of another target.
-pub fn load_model(path: &Path, target: Option<&str>) -> Result<Model> {
-    let bytes =
-        std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
-    let model =
-        Model::from_bytes(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    if let Some(t) = target {
-        let t = super::parse_target(t)?;
-        model
-            .check_target(t)
-            .map_err(|e| anyhow::anyhow!("{}: {e} (--target)", path.display()))?;
+/// The one-line message of a model that cannot be loaded as asked, naming the flag.
+pub(crate) fn load_error(e: bedding::policy::LoadError) -> anyhow::Error {
+    use bedding::policy::LoadError;
+    match e {
+        LoadError::WrongTarget { .. } => anyhow::anyhow!("{e} (--target)"),
+        LoadError::SampleNeedsPpo => {
+            anyhow::anyhow!("--sample needs a PPO model (an MLP policy is deterministic)")
+        }
+        other => anyhow::Error::new(other),
     }
-    Ok(model)
+}
+
+/// Loads `--model` as a policy: refused unless trained for `--target` (when given); `sample` for PPO draws.
+pub(crate) fn load(
+    path: &std::path::Path,
+    target: Option<&str>,
+    sample: bool,
+) -> Result<Box<dyn bedding::policy::Policy>> {
+    let target = target.map(super::parse_target).transpose()?;
+    load_policy(path, LoadOptions { target, sample }).map_err(load_error)
 }
 
 /// Runs `bedding act`.
 pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode> {
     let observation = parse_observation(&args.obs).map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
-    let model = super::train_ppo::LoadedModel::load(&args.model, args.target.as_deref())?;
-    let action = model.act(&observation, args.sample, config.seed)?;
+    let model = load(&args.model, args.target.as_deref(), args.sample)?;
+    let action = model.act(&observation, config.seed)?;
+    let target = model.target().expect("a model file names its target");
     let grasp = action.grasp_m(&config.bed);
     let release = action.release_m(&config.bed);
     if json_output {
         let v = json!({
             "model": args.model.display().to_string(),
-            "target": model.target(),
+            "target": target,
             "observation": observation.0,
             "action": action.unit(),
             "grasp_m": grasp,
@@ -62,7 +70,7 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
         println!("{v}");
     } else {
         let u = action.unit();
-        println!("policy {} ({})", args.model.display(), model.target());
+        println!("policy {} ({target})", args.model.display());
         println!("  grasp    x {:+.4} m, y {:+.4} m", grasp[0], grasp[1]);
         println!("  release  x {:+.4} m, y {:+.4} m", release[0], release[1]);
         println!(

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 use task::{Action, PoseMode, Rollout, Scene, SceneSpec, TaskConfig, coverage, rollout};
 
-use crate::config::Config;
+use bedding::config::Config;
 
 /// The fixed actions (gx, gy, rx, ry in normalised bed units) of the throughput rows, `bedding export` and the
 /// peer harnesses. The first is the paper's both-lower-legs PPO action at the nominal pose (reference.md 11).

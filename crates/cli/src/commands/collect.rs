@@ -12,19 +12,17 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
+use bedding::collect::{
+    CollectEnd, CollectJob, CollectProgress, Limit, Plan, Shard, collect_to_file,
+};
+use bedding::config::Config;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use policy::collect::{CollectFailure, Limit, Plan, Shard, collect};
-use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, fnv1a_hex};
 use serde_json::json;
-use task::{PoseMode, SceneSpec};
 
-use crate::config::Config;
-use crate::datafile::CollectFile;
+use crate::signals::StopFlags;
 
 /// Flags of `bedding collect`.
 #[derive(Debug, clap::Args)]
@@ -58,68 +56,6 @@ pub struct CollectArgs {
     pub quiet: bool,
 }
 
-/// SIGINT (Ctrl-C) and SIGTERM seen during a collection: the run stops after the generation in progress is
-/// written, so the file holds whole generations and `--resume` continues it.
-pub(crate) struct StopFlags {
-    interrupt: Arc<AtomicBool>,
-    terminate: Arc<AtomicBool>,
-}
-
-/// Why a collection stopped early: the signal's name and the conventional exit code 128 + signal number.
-#[derive(Debug)]
-pub(crate) struct Interrupted {
-    pub(crate) signal: &'static str,
-    pub(crate) exit_code: u8,
-}
-
-impl std::fmt::Display for Interrupted {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "interrupted by {}", self.signal)
-    }
-}
-
-impl std::error::Error for Interrupted {}
-
-impl StopFlags {
-    /// Installs the handlers (safe `signal_hook::flag` API). A second signal of the same kind while a generation
-    /// finishes exits at once with the same code; the file then ends at a generation boundary or in a torn line,
-    /// which `--resume` drops.
-    pub(crate) fn register() -> Result<StopFlags> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
-        let flags = StopFlags {
-            interrupt: Arc::new(AtomicBool::new(false)),
-            terminate: Arc::new(AtomicBool::new(false)),
-        };
-        for (signal, flag, code) in [
-            (SIGINT, &flags.interrupt, 130),
-            (SIGTERM, &flags.terminate, 143),
-        ] {
-            // Order matters: the conditional exit sees the flag before this signal sets it.
-            signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(flag))
-                .and_then(|_| signal_hook::flag::register(signal, Arc::clone(flag)))
-                .map_err(|e| anyhow::anyhow!("cannot install the signal handlers: {e}"))?;
-        }
-        Ok(flags)
-    }
-
-    /// The signal seen so far, if any.
-    pub(crate) fn raised(&self) -> Option<Interrupted> {
-        if self.terminate.load(Ordering::SeqCst) {
-            Some(Interrupted {
-                signal: "SIGTERM",
-                exit_code: 143,
-            })
-        } else if self.interrupt.load(Ordering::SeqCst) {
-            Some(Interrupted {
-                signal: "SIGINT",
-                exit_code: 130,
-            })
-        } else {
-            None
-        }
-    }
-}
-
 /// Parses `K/N` with 0 <= K < N.
 fn parse_shard(text: &str) -> Result<Shard> {
     let parse = || -> Option<Shard> {
@@ -135,13 +71,11 @@ fn parse_shard(text: &str) -> Result<Shard> {
     }
 }
 
-/// Runs `bedding collect`.
-pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<ExitCode> {
+/// The collection job of the flags over `config` (target, plan, output path), validated.
+pub(crate) fn job(mut config: Config, args: &CollectArgs) -> Result<CollectJob> {
     if let Some(t) = &args.target {
         config.target = super::parse_target(t)?;
     }
-    config.validate()?;
-    config.collect.validate()?;
     let shard = match &args.shard {
         Some(s) => parse_shard(s)?,
         None => Shard::WHOLE,
@@ -154,66 +88,39 @@ pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<
         }
         (None, None) => Limit::Rollouts(5000),
     };
-    let plan = Plan {
-        seed: config.seed,
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| CollectJob::default_out(&config, shard));
+    Ok(CollectJob {
+        config,
         limit,
         shard,
-    };
-    plan.validate(&config.collect)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-
-    let config_json = serde_json::to_value(&config)?;
-    let header = Header {
-        format: COLLECT_FORMAT.into(),
-        format_version: COLLECT_FORMAT_VERSION,
-        bedding_version: env!("CARGO_PKG_VERSION").into(),
-        target: config.target,
-        seed: config.seed,
-        limit,
-        shard: [shard.index, shard.count],
         vary_blanket: args.vary_blanket,
         vary_body: args.vary_body,
-        config_hash: fnv1a_hex(serde_json::to_string(&config_json)?.as_bytes()),
-        config: config_json,
-    };
-    let out = args.out.clone().unwrap_or_else(|| {
-        let shard_part = if shard.count > 1 {
-            format!("-shard{}of{}", shard.index, shard.count)
-        } else {
-            String::new()
-        };
-        PathBuf::from(format!(
-            "collect-{}-seed{}{shard_part}.jsonl",
-            config.target, config.seed
-        ))
-    });
-    let population = config.collect.population as usize;
+        out,
+        resume: args.resume,
+    })
+}
+
+/// Runs `bedding collect`.
+pub fn run(config: Config, args: &CollectArgs, json_output: bool) -> Result<ExitCode> {
+    let job = job(config, args)?;
+    let (config, plan, out) = (&job.config, job.plan(), &job.out);
     let stop = StopFlags::register()?;
-    let opened = CollectFile::open(&out, &header, args.resume, population)?;
-    let mut file = opened.file;
-    let mut stored_rollouts = opened.records.len() as u64;
-
-    let progress = progress_bar(args.quiet, &plan, &config, opened.records.len() as u64);
-    let spec = SceneSpec {
-        target: config.target,
-        pose: PoseMode::Random,
-        vary_blanket: args.vary_blanket,
-        vary_body: args.vary_body,
-    };
+    let mut progress: Option<ProgressBar> = None;
     let t0 = Instant::now();
-    let result = collect(
-        &config.task(),
-        spec,
-        &config.collect,
-        &plan,
-        &opened.records,
-        |g| {
-            file.append(g.records)?;
-            stored_rollouts += g.records.len() as u64;
-            // Between generations: the file now ends at a generation boundary.
-            if let Some(signal) = stop.raised() {
-                return Err(anyhow::Error::new(signal));
+    let end = collect_to_file(&job, stop.token(), |p| match p {
+        CollectProgress::Opened {
+            stored_rollouts,
+            warnings,
+        } => {
+            for w in warnings {
+                eprintln!("warning: {w}");
             }
+            progress = progress_bar(args.quiet, &plan, config, stored_rollouts);
+        }
+        CollectProgress::Generation(g) => {
             if let Some(pb) = &progress {
                 match plan.limit {
                     Limit::Rollouts(_) => pb.set_position(g.rollouts_done),
@@ -226,27 +133,27 @@ pub fn run(mut config: Config, args: &CollectArgs, json_output: bool) -> Result<
                     g.pose.pose, g.pose.best_reward, g.rollouts_done
                 ));
             }
-            Ok::<(), anyhow::Error>(())
-        },
-    );
+        }
+    });
     let wall = t0.elapsed();
     if let Some(pb) = &progress {
         pb.finish_and_clear();
     }
-    let summary = match result {
-        Ok(s) => s,
-        Err(CollectFailure::Collect(e)) => bail!("{}: {e}", out.display()),
-        Err(CollectFailure::Callback(e)) => match e.downcast::<Interrupted>() {
-            Ok(signal) => {
-                eprintln!(
-                    "{signal}: {} holds {stored_rollouts} rollouts in whole generations; run the same command with --resume to continue",
-                    out.display()
-                );
-                return Ok(ExitCode::from(signal.exit_code));
-            }
-            Err(e) => return Err(e),
-        },
+    let summary = match end? {
+        CollectEnd::Finished(s) => s,
+        CollectEnd::Stopped { stored_rollouts } => {
+            let signal = stop.raised().unwrap_or(crate::signals::Interrupted {
+                signal: "SIGINT",
+                exit_code: 130,
+            });
+            eprintln!(
+                "{signal}: {} holds {stored_rollouts} rollouts in whole generations; run the same command with --resume to continue",
+                out.display()
+            );
+            return Ok(ExitCode::from(signal.exit_code));
+        }
     };
+    let shard = job.shard;
     let rate = summary.rollouts_simulated as f64 / wall.as_secs_f64().max(1e-9);
     let median = summary.median_best_reward();
     if json_output {

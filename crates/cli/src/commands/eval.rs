@@ -6,13 +6,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Result;
+use bedding::config::Config;
+use bedding::evaluate::{EvalConfig, EvalReport, evaluate, oracle};
+use bedding::policy::{Policy, RandomPolicy};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use policy::collect::CollectConfig;
-use policy::evaluate::{EvalConfig, EvalPolicy, EvalReport, evaluate};
 use serde_json::json;
-
-use crate::config::Config;
 
 /// Which policy `eval` runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -73,42 +72,36 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
     eval_config
         .validate()
         .map_err(|e| anyhow::anyhow!("--episodes: {e}"))?;
-    let collect = CollectConfig {
-        max_rollouts_per_pose: args.oracle_rollouts,
-        ..CollectConfig::default()
-    };
-    let model = match (args.policy, &args.model) {
+    if args.sample && args.policy != PolicyArg::Model {
+        anyhow::bail!("--sample needs --policy model with a PPO model");
+    }
+    let policy: Box<dyn Policy> = match (args.policy, &args.model) {
         (PolicyArg::Model, None) => {
             anyhow::bail!("--policy model needs --model MODEL (or use --policy random|oracle)")
         }
-        (PolicyArg::Model, Some(path)) => Some(super::train_ppo::LoadedModel::load(
-            path,
-            args.target.as_deref(),
-        )?),
+        (PolicyArg::Model, Some(path)) => {
+            super::act::load(path, args.target.as_deref(), args.sample)?
+        }
         (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
-        (_, None) => {
+        (kind, None) => {
             if let Some(t) = &args.target {
                 config.target = super::parse_target(t)?;
             }
-            if args.policy == PolicyArg::Oracle {
-                collect
-                    .validate()
-                    .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?;
+            if kind == PolicyArg::Oracle {
+                // The configured `[collect]` with the flag's budget: the same oracle as the pipeline's.
+                Box::new(
+                    oracle(&config.collect, args.oracle_rollouts)
+                        .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?,
+                )
+            } else {
+                Box::new(RandomPolicy)
             }
-            None
         }
     };
-    let (policy, target) = match (&model, args.policy) {
-        (Some(m), _) => (m.eval_policy(args.sample)?, m.target()),
-        (None, PolicyArg::Oracle) => (EvalPolicy::Oracle(&collect), config.target),
-        (None, _) => (EvalPolicy::Random, config.target),
-    };
-    if args.sample && model.is_none() {
-        anyhow::bail!("--sample needs --policy model with a PPO model");
-    }
+    let target = policy.target().unwrap_or(config.target);
     if let Some(path) = &args.mcap {
         // Fail before evaluating, not after.
-        crate::io::check_parent_dir(path)?;
+        bedding::io::check_parent_dir(path)?;
         if args.mcap_episodes == 0 || args.mcap_episodes > args.episodes {
             anyhow::bail!(
                 "--mcap-episodes must be between 1 and --episodes ({}), got {}",
@@ -131,7 +124,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
     let report = evaluate(
         &config.task(),
         target,
-        policy,
+        policy.as_ref(),
         &eval_config,
         config.seed,
         &|_| bar.inc(1),
@@ -199,7 +192,7 @@ fn write_replays(
         let scene = task::Scene::build(&config.task(), spec, e.pose_seed)?;
         let action = task::Action::new(e.action)?;
         let (_, replay) = crate::replay::record_rollout(&scene, &action)?;
-        crate::io::write_atomic(&file, &replay.mcap)?;
+        bedding::io::write_file(&file, &replay.mcap)?;
     }
     Ok(())
 }

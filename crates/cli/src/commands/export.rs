@@ -21,7 +21,7 @@ use serde_json::{Value, json};
 use task::{Action, PoseMode, Scene, SceneSpec};
 
 use super::bench::BENCH_ACTIONS;
-use crate::config::Config;
+use bedding::config::Config;
 
 /// Version tag of `scene.json`.
 pub const EXPORT_FORMAT: &str = "bedding-scene/1";
@@ -228,7 +228,7 @@ pub fn run(config: Config, args: &ExportArgs, json_output: bool) -> Result<ExitC
         ("body.obj", obj("body", &body_v, &body_t)),
     ];
     for (name, text) in &files {
-        crate::io::write_atomic(&args.out.join(name), text.as_bytes())?;
+        bedding::io::write_file(&args.out.join(name), text.as_bytes())?;
     }
     if json_output {
         println!(

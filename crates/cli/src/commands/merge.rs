@@ -11,12 +11,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Result, bail};
-use policy::collect::replay;
-use policy::data::Header;
+use bedding::collect::replay;
+use bedding::dataset::Header;
 use serde_json::json;
 
-use crate::config::Config;
-use crate::datafile::{read_complete, to_bytes};
+use bedding::config::Config;
+use bedding::dataset::{read_complete, to_bytes};
 
 /// Flags of `bedding merge`.
 #[derive(Debug, clap::Args)]
@@ -36,7 +36,7 @@ pub fn run(args: &MergeArgs, json_output: bool) -> Result<ExitCode> {
             args.out.display()
         );
     }
-    let mut shards: Vec<(PathBuf, Header, Vec<policy::data::RolloutRecord>)> = Vec::new();
+    let mut shards: Vec<(PathBuf, Header, Vec<bedding::dataset::RolloutRecord>)> = Vec::new();
     let mut first_line = String::new();
     for path in &args.files {
         let c = read_complete(path)?;
@@ -119,7 +119,7 @@ pub fn run(args: &MergeArgs, json_output: bool) -> Result<ExitCode> {
     );
     let mut records: Vec<_> = shards.into_iter().flat_map(|(_, _, r)| r).collect();
     records.sort_by_key(|r| r.pose);
-    crate::io::write_atomic(&args.out, &to_bytes(&header_line, &records)?)?;
+    bedding::io::write_file(&args.out, &to_bytes(&header_line, &records)?)?;
     if json_output {
         println!(
             "{}",

@@ -17,7 +17,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 
 use crate::args::{Args, Command};
-use crate::config::Config;
+use bedding::config::Config;
 
 /// Loads the configuration (defaults, then `--config`, then global flags) and runs the subcommand.
 pub fn dispatch(args: Args) -> Result<ExitCode> {

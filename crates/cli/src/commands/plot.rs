@@ -42,7 +42,7 @@ pub fn plot_file(file: &Path, out: &Path) -> Result<(FileKind, (u32, u32))> {
         .unwrap_or_default();
     let figure = figure_for(kind, &name, &text).with_context(|| file.display().to_string())?;
     let png = render_png(&figure)?;
-    crate::io::write_atomic(out, &png)?;
+    bedding::io::write_file(out, &png)?;
     Ok((kind, figure.size_px()))
 }
 
@@ -55,7 +55,7 @@ pub fn run(args: &PlotArgs, json_output: bool) -> Result<ExitCode> {
     if out == args.file {
         anyhow::bail!("--out {} would overwrite the input", out.display());
     }
-    crate::io::check_parent_dir(&out)?;
+    bedding::io::check_parent_dir(&out)?;
     let (kind, (w, h)) = plot_file(&args.file, &out)?;
     if json_output {
         let v = json!({

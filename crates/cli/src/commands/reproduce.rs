@@ -9,7 +9,7 @@
 //! `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and an interrupted collection or PPO
 //! run resumes from its file or checkpoint when the same command is re-run; a finished PPO checkpoint of the same
 //! budget is reused, and so is an evaluation report whose inputs are unchanged), evaluation calls
-//! [`policy::evaluate::evaluate`] and writes the report `bedding eval --json`
+//! [`bedding::evaluate::evaluate`] and writes the report `bedding eval --json`
 //! would print (PPO with its deterministic mean action). The policies and the random and oracle bounds use the
 //! same seeded evaluation poses, so they are paired; the oracle (CMA-ES per pose, up to its rollout budget per
 //! episode) is costly and has its own episode count.
@@ -25,24 +25,29 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use bedding::collect::{CollectConfig, CollectEnd, CollectJob, Limit, Shard, collect_to_file};
+use bedding::config::Config;
+use bedding::dataset::fnv1a_hex;
+use bedding::evaluate::{EvalConfig, EvalReport, evaluate, oracle};
+use bedding::policy::{Policy, PpoPolicy, RandomPolicy};
+use bedding::ppo_model::PpoModel;
+use bedding::stop::StopToken;
+use bedding::train::log_path;
+use bedding::train::ppo::{PpoEnd, PpoJob, checkpoint_path, read_checkpoint, train_ppo};
+use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
 use human::Target;
-use policy::collect::CollectConfig;
-use policy::data::fnv1a_hex;
-use policy::evaluate::{EvalConfig, EvalPolicy, EvalReport, evaluate};
-use policy::ppo::{PpoConfig, PpoModel, Preset};
+use policy::ppo::{PpoConfig, Preset};
+use policy::supervised::TrainConfig;
 use serde::Serialize;
 use serde_json::json;
 use task::{Action, Scene, SceneSpec, rollout};
 
-use super::collect::CollectArgs;
-use super::train::{MlpFlags, TrainArgs, log_path};
-use super::train_ppo::{Algo, PresetArg, TrainCli, checkpoint_path, read_checkpoint};
-use crate::config::Config;
 use crate::plot::figures::{
     BarGroup, PALETTE, best_per_pose, collect_figure, eval_figure_of, grouped_bars, parse_collect,
     reward_threshold, training_figure,
 };
 use crate::plot::{Figure, render_png};
+use crate::signals::StopFlags;
 
 /// The paper's CMA-ES-data supervised policy in simulation (reference.md §14.1, 100 trials each): target,
 /// mean F1, mean reward, reward standard deviation.
@@ -463,7 +468,7 @@ fn write_eval_json(
     v["episode_results"] = serde_json::to_value(&report.episodes)?;
     v["timing"] = json!({ "seconds": seconds });
     v["inputs_fnv1a"] = json!(inputs_fnv1a);
-    crate::io::write_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())
+    bedding::io::write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())
 }
 
 /// Fingerprint of everything an evaluation's result depends on: the bedding version, the task configuration, the
@@ -472,7 +477,8 @@ fn write_eval_json(
 fn eval_inputs_fnv1a(
     config: &Config,
     target: Target,
-    policy: &EvalPolicy<'_>,
+    policy: &dyn Policy,
+    oracle: Option<&CollectConfig>,
     eval: &EvalConfig,
     model_path: Option<&Path>,
 ) -> Result<String> {
@@ -482,10 +488,7 @@ fn eval_inputs_fnv1a(
         )),
         None => None,
     };
-    let oracle = match policy {
-        EvalPolicy::Oracle(c) => Some(serde_json::to_value(c)?),
-        _ => None,
-    };
+    let oracle = oracle.map(serde_json::to_value).transpose()?;
     let inputs = json!({
         "version": env!("CARGO_PKG_VERSION"),
         "task": config.task(),
@@ -512,7 +515,7 @@ fn reusable_eval(path: &Path, inputs_fnv1a: &str) -> Option<EvalReport> {
 
 fn write_figure(path: &Path, figure: &Figure) -> Result<()> {
     let png = render_png(figure).with_context(|| format!("drawing {}", path.display()))?;
-    crate::io::write_atomic(path, &png)
+    bedding::io::write_file(path, &png)
 }
 
 /// One evaluation, timed, written as `eval-<name>.json` with its histogram plot `eval-<name>.png`. A report
@@ -521,14 +524,15 @@ fn write_figure(path: &Path, figure: &Figure) -> Result<()> {
 fn run_eval(
     config: &Config,
     target: Target,
-    policy: EvalPolicy<'_>,
+    policy: &dyn Policy,
+    oracle: Option<&CollectConfig>,
     eval: EvalConfig,
     dir: &Path,
     name: &str,
     model_path: Option<&Path>,
 ) -> Result<(EvalReport, f64)> {
     let path = dir.join(format!("eval-{name}.json"));
-    let inputs = eval_inputs_fnv1a(config, target, &policy, &eval, model_path)?;
+    let inputs = eval_inputs_fnv1a(config, target, policy, oracle, &eval, model_path)?;
     let reused = reusable_eval(&path, &inputs);
     eprintln!(
         "  eval {} ({}, {} episodes){}",
@@ -564,8 +568,8 @@ fn run_eval(
 }
 
 /// The episode of median reward (the lower median), as a typical rollout.
-fn median_episode(report: &EvalReport) -> Option<&policy::evaluate::Episode> {
-    let mut order: Vec<&policy::evaluate::Episode> = report.episodes.iter().collect();
+fn median_episode(report: &EvalReport) -> Option<&bedding::evaluate::Episode> {
+    let mut order: Vec<&bedding::evaluate::Episode> = report.episodes.iter().collect();
     order.sort_by(|a, b| {
         a.reward
             .total
@@ -579,7 +583,7 @@ fn median_episode(report: &EvalReport) -> Option<&policy::evaluate::Episode> {
 fn picture_of(
     config: &Config,
     target: Target,
-    episode: &policy::evaluate::Episode,
+    episode: &bedding::evaluate::Episode,
 ) -> Result<Vec<u8>> {
     let scene = Scene::build(&config.task(), SceneSpec::new(target), episode.pose_seed)?;
     let action = Action::new(episode.action).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -597,8 +601,8 @@ fn run_ppo(
     preset: Preset,
     budget: &Budget,
     dir: &Path,
-    json_output: bool,
-) -> Result<Result<(PpoResult, f64), ExitCode>> {
+    stop: &StopToken,
+) -> Result<Result<(PpoResult, f64), Stopped>> {
     let model_path = dir.join(format!("ppo-{preset}.safetensors"));
     let ppo_config = PpoConfig::preset(preset);
     let iterations = ppo_iterations(budget.ppo_rollouts, preset)
@@ -639,27 +643,18 @@ fn run_ppo(
         model_path.display()
     );
     let t0 = Instant::now();
-    let trained = super::train_ppo::run(
-        config.clone(),
-        &TrainCli {
-            algo: Algo::Ppo,
-            data: None,
-            out: Some(model_path.clone()),
-            // The supervised flags are unused by PPO; their `bedding train` defaults.
-            mlp: MlpFlags::default(),
-            target: Some(target.to_string()),
-            rollouts,
-            preset: match preset {
-                Preset::Paper => PresetArg::Paper,
-                Preset::Tuned => PresetArg::Tuned,
-            },
-            batch_rollouts: None,
-            ppo_epochs: None,
-            checkpoint_every: PPO_CHECKPOINT_EVERY,
-            resume: resume_from.is_some(),
-        },
-        json_output,
-    );
+    let job = PpoJob {
+        target,
+        preset,
+        config: ppo_config.clone(),
+        seed: config.seed,
+        task: config.task(),
+        rollouts,
+        checkpoint_every: PPO_CHECKPOINT_EVERY,
+        out: model_path.clone(),
+        resume: resume_from.is_some(),
+    };
+    let trained = train_ppo(&job, stop, |_| {});
     let train_s = t0.elapsed().as_secs_f64();
     let mut result = PpoResult {
         preset,
@@ -675,7 +670,15 @@ fn run_ppo(
         eval_s: 0.0,
     };
     let model = match trained {
-        Ok(code) if code != ExitCode::SUCCESS => return Ok(Err(code)),
+        Ok(done) if done.end == PpoEnd::Stopped => {
+            eprintln!(
+                "{} holds {} iterations ({} rollouts); the same command resumes it",
+                done.checkpoint_path.display(),
+                done.run.iteration(),
+                done.run.rollouts()
+            );
+            return Ok(Err(Stopped));
+        }
         Ok(_) => {
             let bytes = std::fs::read(&model_path)
                 .with_context(|| format!("cannot read {}", model_path.display()))?;
@@ -683,6 +686,7 @@ fn run_ppo(
                 .map_err(|e| anyhow::anyhow!("{}: {e}", model_path.display()))?
         }
         Err(e) => {
+            let e = super::train_ppo::job_error(e);
             eprintln!("  no PPO {preset} model: {e:#}");
             // A model left by an earlier run must not be mistaken for this run's.
             let _ = std::fs::remove_file(&model_path);
@@ -701,6 +705,10 @@ fn run_ppo(
         );
     }
     result.final_batch_reward = meta.final_mean_reward;
+    let policy = PpoPolicy {
+        model: model.clone(),
+        sample: false,
+    };
     let t_pictures = Instant::now();
     let log = log_path(&model_path);
     let csv =
@@ -715,10 +723,8 @@ fn run_ppo(
         let (report, seconds) = run_eval(
             config,
             target,
-            EvalPolicy::Ppo {
-                model: &model,
-                sample: false,
-            },
+            &policy,
+            None,
             EvalConfig {
                 episodes: budget.episodes,
                 vary_blanket,
@@ -735,15 +741,18 @@ fn run_ppo(
     Ok(Ok((result, pictures_s)))
 }
 
-/// Runs the whole pipeline for one target into `dir`; `Ok(Err(code))` when the collection or a PPO training was
-/// interrupted.
+/// A stage stopped by the stop token; its file or checkpoint resumes it.
+struct Stopped;
+
+/// Runs the whole pipeline for one target into `dir`; `Ok(Err(Stopped))` when the collection or a PPO training
+/// was stopped.
 fn run_target(
     config: &Config,
     target: Target,
     budget: &Budget,
     dir: &Path,
-    json_output: bool,
-) -> Result<Result<TargetResult, ExitCode>> {
+    stop: &StopToken,
+) -> Result<Result<TargetResult, Stopped>> {
     let mut config = config.clone();
     config.target = target;
     config.collect.max_rollouts_per_pose = budget.rollouts_per_pose;
@@ -758,24 +767,29 @@ fn run_target(
         data.display()
     );
     let t0 = Instant::now();
-    let code = super::collect::run(
-        config.clone(),
-        &CollectArgs {
-            target: None,
-            rollouts: Some(budget.collect_rollouts),
-            poses: None,
-            out: Some(data.clone()),
-            resume: true,
-            vary_blanket: false,
-            vary_body: false,
-            shard: None,
-            quiet: false,
-        },
-        json_output,
-    )?;
-    if code != ExitCode::SUCCESS {
-        // Interrupted (Ctrl-C): the collection file holds whole generations; rerunning resumes it.
-        return Ok(Err(code));
+    let job = CollectJob {
+        config: config.clone(),
+        limit: Limit::Rollouts(budget.collect_rollouts),
+        shard: Shard::WHOLE,
+        vary_blanket: false,
+        vary_body: false,
+        out: data.clone(),
+        resume: true,
+    };
+    let end = collect_to_file(&job, stop, |p| {
+        if let bedding::collect::CollectProgress::Opened { warnings, .. } = p {
+            for w in warnings {
+                eprintln!("warning: {w}");
+            }
+        }
+    })?;
+    if let CollectEnd::Stopped { stored_rollouts } = end {
+        // The collection file holds whole generations; rerunning resumes it.
+        eprintln!(
+            "{} holds {stored_rollouts} rollouts in whole generations",
+            data.display()
+        );
+        return Ok(Err(Stopped));
     }
     times.collect_s = t0.elapsed().as_secs_f64();
     let text = std::fs::read_to_string(&data)
@@ -783,14 +797,15 @@ fn run_target(
     let (header, records) = parse_collect(&text).with_context(|| data.display().to_string())?;
     let best = best_per_pose(&records);
     let threshold = reward_threshold(&header);
-    let train_defaults = TrainArgs {
+    let train_defaults = SupervisedJob {
         data: data.clone(),
-        out: Some(dir.join("model.safetensors")),
-        mlp: MlpFlags {
+        out: dir.join("model.safetensors"),
+        config: TrainConfig {
             epochs: budget.epochs,
             min_reward: budget.min_reward,
-            ..MlpFlags::default()
+            ..TrainConfig::default()
         },
+        seed: config.seed,
     };
     let collect = CollectStats {
         rollouts: records.len() as u64,
@@ -803,7 +818,7 @@ fn run_target(
         reward_threshold: threshold,
         pairs_above_filter: records
             .iter()
-            .filter(|r| r.reward.total > train_defaults.mlp.min_reward)
+            .filter(|r| r.reward.total > train_defaults.config.min_reward)
             .count() as u64,
     };
     let t_pictures = Instant::now();
@@ -817,7 +832,15 @@ fn run_target(
     let model_path = dir.join("model.safetensors");
     eprintln!("  train -> {}", model_path.display());
     let t0 = Instant::now();
-    let mut trained = super::train::run(config.clone(), &train_defaults, json_output);
+    let train = |job: &SupervisedJob| {
+        train_supervised(job, stop, |_| {}).map_err(|e| match e {
+            SupervisedError::TooFewPairs { .. } => {
+                anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
+            }
+            other => anyhow::Error::new(other),
+        })
+    };
+    let mut trained = train(&train_defaults);
     let mut fallback = None;
     if let Err(e) = &trained {
         // Too few rollouts passed the filter (a small budget, a hard target): train on the best action of each
@@ -825,23 +848,19 @@ fn run_target(
         if best.len() as u64 > collect.pairs_above_filter {
             eprintln!("  {e:#}\n  falling back to the best action of each pose");
             fallback = Some(format!("{e:#}"));
-            trained = super::train::run(
-                config.clone(),
-                &TrainArgs {
-                    mlp: MlpFlags {
-                        min_reward: FALLBACK_MIN_REWARD,
-                        best_per_pose: true,
-                        ..train_defaults.mlp.clone()
-                    },
-                    ..train_defaults.clone()
+            trained = train(&SupervisedJob {
+                config: TrainConfig {
+                    min_reward: FALLBACK_MIN_REWARD,
+                    best_per_pose: true,
+                    ..train_defaults.config.clone()
                 },
-                json_output,
-            );
+                ..train_defaults.clone()
+            });
         }
     }
     times.train_s = t0.elapsed().as_secs_f64();
     let (model, train_error) = match trained {
-        Ok(_) => (Some(super::act::load_model(&model_path, None)?), None),
+        Ok(done) => (Some(done.model), None),
         Err(e) => {
             eprintln!("  no model: {e:#}");
             // A model left by an earlier run must not be mistaken for this run's.
@@ -886,7 +905,8 @@ fn run_target(
             let (report, seconds) = run_eval(
                 &config,
                 target,
-                EvalPolicy::Model(m),
+                m,
+                None,
                 eval(blanket, body),
                 dir,
                 name,
@@ -898,37 +918,34 @@ fn run_target(
     }
     let mut ppo = Vec::new();
     for &preset in &budget.ppo_presets {
-        match run_ppo(&config, target, preset, budget, dir, json_output)? {
+        match run_ppo(&config, target, preset, budget, dir, stop)? {
             Ok((r, pictures_s)) => {
                 times.ppo_train_s += r.train_s;
                 times.ppo_eval_s += r.eval_s;
                 times.pictures_s += pictures_s;
                 ppo.push(r);
             }
-            Err(code) => return Ok(Err(code)),
+            Err(stopped) => return Ok(Err(stopped)),
         }
     }
     let (random, seconds) = run_eval(
         &config,
         target,
-        EvalPolicy::Random,
+        &RandomPolicy,
+        None,
         eval(false, false),
         dir,
         "random",
         None,
     )?;
     times.random_s = seconds;
-    let oracle_config = CollectConfig {
-        max_rollouts_per_pose: budget.oracle_rollouts,
-        ..config.collect.clone()
-    };
-    oracle_config
-        .validate()
+    let oracle_policy = oracle(&config.collect, budget.oracle_rollouts)
         .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?;
     let (oracle, seconds) = run_eval(
         &config,
         target,
-        EvalPolicy::Oracle(&oracle_config),
+        &oracle_policy,
+        Some(&oracle_policy.collect),
         EvalConfig {
             episodes: budget.oracle_episodes,
             ..eval(false, false)
@@ -948,7 +965,7 @@ fn run_target(
     let picture = match median_episode(shown) {
         Some(e) => {
             let png = picture_of(&config, target, e)?;
-            crate::io::write_atomic(&dir.join("rollout.png"), &png)?;
+            bedding::io::write_file(&dir.join("rollout.png"), &png)?;
             Some(format!(
                 "{source}, evaluation episode {} (median reward {:.1})",
                 e.episode, e.reward.total
@@ -1684,22 +1701,29 @@ pub fn run(
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let command = command_line(args, config_path, seed);
+    let stop = StopFlags::register()?;
     let t0 = Instant::now();
     let mut results = Vec::new();
     for (i, &target) in targets.iter().enumerate() {
         eprintln!("[{}/{}] {target}", i + 1, targets.len());
         let dir = args.out.join(target.to_string());
-        match run_target(&config, target, &budget, &dir, json_output)? {
+        match run_target(&config, target, &budget, &dir, stop.token())? {
             Ok(r) => results.push(r),
-            Err(code) => {
-                eprintln!("reproduce stopped at {target}; the same command resumes it ({command})");
-                return Ok(code);
+            Err(Stopped) => {
+                let signal = stop.raised().unwrap_or(crate::signals::Interrupted {
+                    signal: "SIGINT",
+                    exit_code: 130,
+                });
+                eprintln!(
+                    "{signal}: reproduce stopped at {target}; the same command resumes it ({command})"
+                );
+                return Ok(ExitCode::from(signal.exit_code));
             }
         }
         // Rewrite the report after every target, so a long run shows its progress.
         let total_s = t0.elapsed().as_secs_f64();
         let md = results_markdown(&results, &budget, &command, &config, total_s);
-        crate::io::write_atomic(&args.out.join("RESULTS.md"), md.as_bytes())?;
+        bedding::io::write_file(&args.out.join("RESULTS.md"), md.as_bytes())?;
         write_figure(
             &args.out.join("summary.png"),
             &summary_figure(&results, &budget),
@@ -1711,7 +1735,7 @@ pub fn run(
             "wall_s": total_s,
             "complete": i + 1 == targets.len(),
         });
-        crate::io::write_atomic(
+        bedding::io::write_file(
             &args.out.join("results.json"),
             serde_json::to_string_pretty(&v)?.as_bytes(),
         )?;

@@ -10,8 +10,8 @@ use human::PointClass;
 use serde_json::json;
 use task::{Action, Outcome, PoseMode, Rollout, Scene, SceneSpec, rollout};
 
-use crate::config::Config;
 use crate::render::{PointState, RolloutPicture, render_rollout_png};
+use bedding::config::Config;
 
 /// Pose choice for `sim`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -68,10 +68,10 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     config.validate()?;
     if let Some(path) = &args.png {
         // Fail before simulating, not after.
-        crate::io::check_parent_dir(path)?;
+        bedding::io::check_parent_dir(path)?;
     }
     if let Some(path) = &args.mcap {
-        crate::io::check_parent_dir(path)?;
+        bedding::io::check_parent_dir(path)?;
     }
     let spec = SceneSpec {
         target: config.target,
@@ -96,12 +96,12 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     };
     let rollout_ms = t1.elapsed().as_secs_f64() * 1e3;
     if let (Some(path), Some(replay)) = (&args.mcap, &replay) {
-        crate::io::write_atomic(path, &replay.mcap)?;
+        bedding::io::write_file(path, &replay.mcap)?;
     }
 
     if let Some(path) = &args.png {
         let png = picture(&scene, &result).context("rendering the picture")?;
-        crate::io::write_atomic(path, &png)?;
+        bedding::io::write_file(path, &png)?;
     }
     if json_output {
         let mut report = report_json(&scene, &result, scene_ms, rollout_ms);

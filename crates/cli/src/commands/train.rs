@@ -1,18 +1,16 @@
 //! `bedding train`: the supervised policy on a collection file, written as one `.safetensors` model plus a
 //! per-epoch log CSV beside it.
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
-use policy::data::fnv1a_hex;
-use policy::model::{DataProvenance, Model, ModelMetadata};
-use policy::supervised::{EpochLog, TrainConfig, TrainError, select_pairs, train};
+use anyhow::Result;
+use bedding::config::Config;
+use bedding::stop::StopToken;
+use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
+use policy::supervised::{TrainConfig, TrainError};
 use serde_json::json;
-
-use crate::config::Config;
 
 /// The supervised learner's flags of `bedding train` (`--algo mlp`); [`Default`] gives the command's defaults,
 /// the paper's preset (DESIGN.md 7).
@@ -67,11 +65,6 @@ pub struct TrainArgs {
     pub mlp: MlpFlags,
 }
 
-/// The log CSV path beside a model: `model.safetensors` → `model.train.csv`.
-pub fn log_path(model: &Path) -> PathBuf {
-    model.with_extension("train.csv")
-}
-
 /// Runs `bedding train`.
 pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCode> {
     let m = &args.mlp;
@@ -85,9 +78,7 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         holdout_fraction: m.holdout,
         ..TrainConfig::default()
     };
-    train_config
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{}", flag_names(&e.to_string())))?;
+    train_config.validate().map_err(flag_error)?;
     let out = args
         .out
         .clone()
@@ -95,53 +86,23 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
     if out == args.data {
         anyhow::bail!("--out {} would overwrite the data file", out.display());
     }
-    let log_file = log_path(&out);
-    // Fail before training, not after.
-    crate::io::check_parent_dir(&out)?;
-    let bytes = std::fs::read(&args.data)
-        .with_context(|| format!("cannot read data {}", args.data.display()))?;
-    let complete = crate::datafile::read_complete(&args.data)?;
-    let (header, records) = (complete.header, complete.records);
-    let pairs = select_pairs(
-        &records,
-        train_config.min_reward,
-        train_config.best_per_pose,
-    );
+    let job = SupervisedJob {
+        data: args.data.clone(),
+        out: out.clone(),
+        config: train_config.clone(),
+        seed: config.seed,
+    };
     let t0 = Instant::now();
-    let trained = train(&pairs, &train_config, config.seed, |_| {}).map_err(|e| match e {
-        TrainError::TooFewPairs { .. } => anyhow::anyhow!(
-            "{}: {e} ({} records): lower --min-reward, collect more, or use --holdout 0",
-            args.data.display(),
-            records.len()
-        ),
-        other => anyhow::anyhow!("{}", flag_names(&other.to_string())),
+    let done = train_supervised(&job, &StopToken::new(), |_| {}).map_err(|e| match e {
+        SupervisedError::TooFewPairs { .. } => {
+            anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
+        }
+        SupervisedError::Train(other) => flag_error(other),
+        other => anyhow::Error::new(other),
     })?;
     let seconds = t0.elapsed().as_secs_f64();
+    let (model, trained, log_file) = (&done.model, &done.trained, &done.log_path);
     let last = *trained.log.last().expect("at least one epoch");
-    let split = &trained.split;
-    let data = DataProvenance {
-        file_fnv1a: fnv1a_hex(&bytes),
-        records: records.len() as u64,
-        pairs_selected: pairs.len() as u64,
-        pairs_train: split.train.len() as u64,
-        pairs_holdout: split.holdout.len() as u64,
-        poses_train: split.train_poses as u64,
-        poses_holdout: split.holdout_poses.len() as u64,
-        collect_seed: header.seed,
-        collect_config_hash: header.config_hash.clone(),
-    };
-    let metadata = ModelMetadata::new(
-        header.target,
-        trained.mlp.input().clone(),
-        train_config.clone(),
-        config.seed,
-        data,
-        last.train_mse,
-        last.holdout_mse,
-    );
-    let model = Model::new(trained.mlp, metadata)?;
-    crate::io::write_atomic(&out, &model.to_bytes()?)?;
-    crate::io::write_atomic(&log_file, log_csv(&trained.log).as_bytes())?;
     let ms_per_step = seconds * 1e3 / trained.steps.max(1) as f64;
     let meta = model.metadata();
     if json_output {
@@ -190,24 +151,22 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
     Ok(ExitCode::SUCCESS)
 }
 
-/// The per-epoch log as CSV: `epoch,train_mse,holdout_mse` (empty held-out cell without a held-out set).
-fn log_csv(log: &[EpochLog]) -> String {
-    let mut s = String::from("epoch,train_mse,holdout_mse\n");
-    for e in log {
-        let h = e.holdout_mse.map(|h| format!("{h:e}")).unwrap_or_default();
-        let _ = writeln!(s, "{},{:e},{h}", e.epoch, e.train_mse);
+/// A refused setting named by the flag that sets it, so the message names what the user typed.
+fn flag_error(e: TrainError) -> anyhow::Error {
+    match e {
+        TrainError::InvalidSetting { field, problem } => {
+            let flag = match field {
+                "holdout_fraction" => "--holdout",
+                "min_reward" => "--min-reward",
+                "batch_size" => "--batch-size",
+                "learning_rate" => "--learning-rate",
+                "epochs" => "--epochs",
+                other => other,
+            };
+            anyhow::anyhow!("invalid train config: {flag} {problem}")
+        }
+        other => anyhow::Error::new(other),
     }
-    s
-}
-
-/// Library field names → the flags that set them, so a refused value names what the user typed.
-fn flag_names(message: &str) -> String {
-    message
-        .replace("holdout_fraction", "--holdout")
-        .replace("min_reward", "--min-reward")
-        .replace("batch_size", "--batch-size")
-        .replace("learning_rate", "--learning-rate")
-        .replace("epochs", "--epochs")
 }
 
 #[cfg(test)]

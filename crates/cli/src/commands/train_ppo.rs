@@ -4,22 +4,20 @@
 //! `bedding train` parses [`TrainCli`] (the supervised flags plus `--algo` and the PPO flags) and dispatches: `mlp`
 //! to [`super::train::run`] unchanged, `ppo` to [`run`].
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
+use bedding::config::Config;
+use bedding::train::ppo::{PpoEnd, PpoJob, PpoJobError, train_ppo};
 use clap::ValueEnum;
-use human::Target;
 use indicatif::{ProgressBar, ProgressStyle};
-use policy::ppo::{BeddingEpisodes, Checkpoint, IterationLog, Ppo, PpoConfig, PpoModel, Preset};
-use serde::{Deserialize, Serialize};
+use policy::ppo::{PpoConfig, Preset};
 use serde_json::json;
-use task::SceneSpec;
 
 use super::train::{MlpFlags, TrainArgs};
-use crate::config::Config;
+use crate::signals::StopFlags;
 
 /// The learner of `bedding train`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -112,62 +110,13 @@ pub fn dispatch(config: Config, args: &TrainCli, json_output: bool) -> Result<Ex
     }
 }
 
-/// The checkpoint path beside a model: `model.safetensors` → `model.ckpt.json`.
-pub fn checkpoint_path(model: &Path) -> PathBuf {
-    model.with_extension("ckpt.json")
-}
-
-/// A checkpoint as the CLI writes it: the run plus what the run was for.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CliCheckpoint {
-    target: Target,
-    preset: Preset,
-    /// The simulator configuration as compact JSON (so a resume cannot silently switch physics).
-    task: String,
-    run: Checkpoint,
-}
-
-/// Reads the checkpoint `ckpt_file` and checks that it belongs to a run of this target, preset, PPO settings,
-/// seed and simulator configuration (`task_json`, the compact JSON of [`Config::task`]), so that resuming it
-/// continues that run; the run state on success, else why it cannot be resumed.
-pub(crate) fn read_checkpoint(
-    ckpt_file: &Path,
-    target: Target,
-    preset: Preset,
-    ppo_config: &PpoConfig,
-    seed: u64,
-    task_json: &str,
-) -> Result<Checkpoint> {
-    let text = std::fs::read_to_string(ckpt_file)
-        .with_context(|| format!("cannot read checkpoint {}", ckpt_file.display()))?;
-    let c: CliCheckpoint = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a PPO checkpoint", ckpt_file.display()))?;
-    if c.target != target {
-        anyhow::bail!("the checkpoint is for target {}, not {target}", c.target);
-    }
-    if c.preset != preset || c.run.config != *ppo_config {
-        anyhow::bail!(
-            "the checkpoint was made with other PPO settings (--preset {})",
-            c.preset
-        );
-    }
-    if c.run.seed != seed {
-        anyhow::bail!("the checkpoint has seed {}, not {seed}", c.run.seed);
-    }
-    if c.task != task_json {
-        anyhow::bail!("the checkpoint was made with another simulator configuration (--config)");
-    }
-    Ok(c.run)
-}
-
-/// Runs `bedding train --algo ppo`.
-pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<ExitCode> {
+/// The PPO job of the flags over `config` (target, preset with overrides, output path); the settings are
+/// validated by [`train_ppo`].
+pub(crate) fn job(mut config: Config, args: &TrainCli) -> Result<PpoJob> {
     config.validate()?;
     if let Some(t) = &args.target {
         config.target = super::parse_target(t)?;
     }
-    let target = config.target;
     let preset: Preset = args.preset.into();
     let mut ppo_config = PpoConfig::preset(preset);
     if let Some(b) = args.batch_rollouts {
@@ -176,47 +125,46 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
     if let Some(e) = args.ppo_epochs {
         ppo_config.epochs = e;
     }
-    ppo_config.validate().map_err(|e| {
-        anyhow::anyhow!(
-            "{}",
-            e.to_string()
-                .replace("rollouts_per_iteration", "--batch-rollouts")
-                .replace("epochs", "--ppo-epochs")
-        )
-    })?;
-    if args.rollouts == 0 {
-        anyhow::bail!("--rollouts must be at least 1");
-    }
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("ppo-{target}.safetensors")));
-    crate::io::check_parent_dir(&out)?;
-    let log_file = super::train::log_path(&out);
-    let ckpt_file = checkpoint_path(&out);
-    let task = config.task();
-    let task_json = serde_json::to_string(&task)?;
-    let mut run = if args.resume {
-        let c = read_checkpoint(
-            &ckpt_file,
-            target,
-            preset,
-            &ppo_config,
-            config.seed,
-            &task_json,
-        )
-        .map_err(|e| anyhow::anyhow!("--resume: {e:#}"))?;
-        Ppo::from_checkpoint(c).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt_file.display()))?
-    } else {
-        Ppo::new(ppo_config.clone(), config.seed)?
-    };
-    let env = BeddingEpisodes {
-        task,
-        spec: SceneSpec::new(target),
+        .unwrap_or_else(|| PathBuf::from(format!("ppo-{}.safetensors", config.target)));
+    Ok(PpoJob {
+        target: config.target,
+        preset,
+        config: ppo_config,
         seed: config.seed,
-    };
-    let batch = ppo_config.rollouts_per_iteration as u64;
-    let iterations = args.rollouts.div_ceil(batch) as u32;
+        task: config.task(),
+        rollouts: args.rollouts,
+        checkpoint_every: args.checkpoint_every,
+        out,
+        resume: args.resume,
+    })
+}
+
+/// The one-line message of a refused PPO job, naming the flag.
+pub(crate) fn job_error(e: PpoJobError) -> anyhow::Error {
+    match e {
+        PpoJobError::Config(policy::ppo::PpoError::InvalidSetting { field, problem }) => {
+            let flag = match field {
+                "rollouts_per_iteration" => "--batch-rollouts",
+                "epochs" => "--ppo-epochs",
+                other => other,
+            };
+            anyhow::anyhow!("invalid ppo config: {flag} {problem}")
+        }
+        PpoJobError::Config(e) => anyhow::Error::new(e),
+        PpoJobError::NoRollouts => anyhow::anyhow!("--rollouts must be at least 1"),
+        PpoJobError::Resume(e) => anyhow::anyhow!("--resume: {e}"),
+        PpoJobError::Other(e) => e,
+    }
+}
+
+/// Runs `bedding train --algo ppo`.
+pub fn run(config: Config, args: &TrainCli, json_output: bool) -> Result<ExitCode> {
+    let job = job(config, args)?;
+    let (target, preset) = (job.target, job.preset);
+    let iterations = job.iterations();
     let bar = if json_output {
         ProgressBar::hidden()
     } else {
@@ -229,48 +177,38 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
         .expect("valid template"),
     );
     bar.set_prefix(format!("ppo {target}"));
-    bar.set_position(run.iteration().min(iterations) as u64);
     let t0 = Instant::now();
-    let save = |run: &Ppo| -> Result<()> {
-        let c = CliCheckpoint {
-            target,
-            preset,
-            task: task_json.clone(),
-            run: run.checkpoint()?,
-        };
-        crate::io::write_atomic(&ckpt_file, serde_json::to_string(&c)?.as_bytes())?;
-        crate::io::write_atomic(&log_file, log_csv(run.log()).as_bytes())
-    };
     // Ctrl-C / SIGTERM: finish the iteration in progress, write a checkpoint, say how to resume.
-    let stop = super::collect::StopFlags::register()?;
-    while run.iteration() < iterations {
-        if let Some(signal) = stop.raised() {
-            bar.finish_and_clear();
-            save(&run)?;
-            eprintln!(
-                "{signal}: {} holds {} iterations ({} rollouts); run the same command with --resume to continue",
-                ckpt_file.display(),
-                run.iteration(),
-                run.rollouts()
-            );
-            return Ok(ExitCode::from(signal.exit_code));
+    let stop = StopFlags::register()?;
+    let done = train_ppo(&job, stop.token(), |run| {
+        bar.set_position(run.iteration().min(iterations) as u64);
+        if let Some(entry) = run.log().last() {
+            bar.set_message(format!(
+                "reward {:.1}, F1 {:.3}, std {:.3}",
+                entry.mean_reward,
+                entry.mean_f1.unwrap_or(f64::NAN),
+                entry.policy_std
+            ));
         }
-        let entry = run.iterate(&env)?.clone();
-        bar.set_message(format!(
-            "reward {:.1}, F1 {:.3}, std {:.3}",
-            entry.mean_reward,
-            entry.mean_f1.unwrap_or(f64::NAN),
-            entry.policy_std
-        ));
-        bar.inc(1);
-        if args.checkpoint_every > 0 && run.iteration() % args.checkpoint_every == 0 {
-            save(&run)?;
-        }
-    }
+    })
+    .map_err(job_error)?;
     bar.finish_and_clear();
-    save(&run)?;
-    let model = PpoModel::from_run(&run, target, Some(preset));
-    crate::io::write_atomic(&out, &model.to_bytes()?)?;
+    let (run, out, log_file, ckpt_file) =
+        (&done.run, &job.out, &done.log_path, &done.checkpoint_path);
+    if done.end == PpoEnd::Stopped {
+        let signal = stop.raised().unwrap_or(crate::signals::Interrupted {
+            signal: "SIGINT",
+            exit_code: 130,
+        });
+        eprintln!(
+            "{signal}: {} holds {} iterations ({} rollouts); run the same command with --resume to continue",
+            ckpt_file.display(),
+            run.iteration(),
+            run.rollouts()
+        );
+        return Ok(ExitCode::from(signal.exit_code));
+    }
+    let ppo_config = &job.config;
     let seconds = t0.elapsed().as_secs_f64();
     let last = run.log().last().cloned();
     if json_output {
@@ -279,7 +217,7 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
             "log": log_file.display().to_string(),
             "checkpoint": ckpt_file.display().to_string(),
             "target": target,
-            "seed": config.seed,
+            "seed": job.seed,
             "preset": preset,
             "config": ppo_config,
             "iterations": run.iteration(),
@@ -291,7 +229,7 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
     } else {
         println!(
             "trained PPO {target} policy ({preset} preset), seed {}",
-            config.seed
+            job.seed
         );
         println!(
             "  rollouts   {} in {} iterations, {seconds:.1} s this run",
@@ -314,103 +252,4 @@ pub fn run(mut config: Config, args: &TrainCli, json_output: bool) -> Result<Exi
         println!("  checkpoint {}", ckpt_file.display());
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The per-iteration log as CSV.
-fn log_csv(log: &[IterationLog]) -> String {
-    let mut s = String::from(
-        "iteration,rollouts,mean_reward,mean_f1,policy_std,approx_kl,clip_fraction,value_loss,explained_variance,kl_coeff,loss\n",
-    );
-    for e in log {
-        let f1 = e.mean_f1.map(|f| format!("{f:e}")).unwrap_or_default();
-        let _ = writeln!(
-            s,
-            "{},{},{:e},{f1},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
-            e.iteration,
-            e.rollouts,
-            e.mean_reward,
-            e.policy_std,
-            e.approx_kl,
-            e.clip_fraction,
-            e.value_loss,
-            e.explained_variance,
-            e.kl_coeff,
-            e.loss
-        );
-    }
-    s
-}
-
-/// A model file of either learner, as `bedding eval` and `bedding act` read it.
-#[derive(Debug)]
-pub enum LoadedModel {
-    /// A supervised MLP (`bedding-mlp`).
-    Mlp(Box<policy::model::Model>),
-    /// A PPO actor (`bedding-ppo`).
-    Ppo(Box<PpoModel>),
-}
-
-impl LoadedModel {
-    /// Reads and checks a model file of either format; with `target`, refuses a model of another target.
-    pub fn load(path: &Path, target: Option<&str>) -> Result<LoadedModel> {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
-        if !PpoModel::is_ppo_file(&bytes) {
-            return Ok(LoadedModel::Mlp(Box::new(super::act::load_model(
-                path, target,
-            )?)));
-        }
-        let model =
-            PpoModel::from_bytes(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        if let Some(t) = target {
-            let t = super::parse_target(t)?;
-            if model.metadata().target != t {
-                anyhow::bail!(
-                    "{}: the model is for target {}, not {t} (--target)",
-                    path.display(),
-                    model.metadata().target
-                );
-            }
-        }
-        Ok(LoadedModel::Ppo(Box::new(model)))
-    }
-
-    /// The target the model was trained for.
-    pub fn target(&self) -> Target {
-        match self {
-            LoadedModel::Mlp(m) => m.metadata().target,
-            LoadedModel::Ppo(m) => m.metadata().target,
-        }
-    }
-
-    /// The evaluation policy; `sample` draws PPO actions instead of taking the mean (an error for an MLP).
-    pub fn eval_policy(&self, sample: bool) -> Result<policy::evaluate::EvalPolicy<'_>> {
-        match self {
-            LoadedModel::Mlp(_) if sample => {
-                anyhow::bail!("--sample needs a PPO model (an MLP policy is deterministic)")
-            }
-            LoadedModel::Mlp(m) => Ok(policy::evaluate::EvalPolicy::Model(m.as_ref())),
-            LoadedModel::Ppo(model) => Ok(policy::evaluate::EvalPolicy::Ppo {
-                model: model.as_ref(),
-                sample,
-            }),
-        }
-    }
-
-    /// The action for one observation: deterministic, or with `sample` a PPO draw from a ChaCha8 stream of `seed`.
-    pub fn act(
-        &self,
-        observation: &task::Observation,
-        sample: bool,
-        seed: u64,
-    ) -> Result<task::Action> {
-        match self {
-            LoadedModel::Mlp(_) if sample => {
-                anyhow::bail!("--sample needs a PPO model (an MLP policy is deterministic)")
-            }
-            LoadedModel::Mlp(m) => Ok(m.act(observation)?),
-            LoadedModel::Ppo(m) if sample => Ok(m.act_seeded(observation, seed)?),
-            LoadedModel::Ppo(m) => Ok(m.act(observation)?),
-        }
-    }
 }

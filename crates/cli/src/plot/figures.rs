@@ -2,8 +2,8 @@
 //! from its header), an evaluation (`bedding eval --json`), and grouped bars for comparison tables.
 
 use anyhow::{Context, Result, bail};
-use policy::data::{COLLECT_FORMAT, Header, RolloutRecord};
-use policy::evaluate::{Episode, EvalSummary};
+use bedding::dataset::{COLLECT_FORMAT, Header, RolloutRecord};
+use bedding::evaluate::{Episode, EvalSummary};
 
 use super::{Figure, Mark, Panel, RefLine, Series};
 
@@ -122,7 +122,7 @@ pub fn reward_threshold(header: &Header) -> f64 {
         .get("collect")
         .and_then(|c| c.get("reward_threshold"))
         .and_then(|t| t.as_f64())
-        .unwrap_or(policy::collect::CollectConfig::default().reward_threshold as f64)
+        .unwrap_or(bedding::collect::CollectConfig::default().reward_threshold as f64)
 }
 
 /// Three panels: the reward of every rollout by pose with the best per pose; the running fraction of poses whose

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use bedding::model::{DataProvenance, Model, ModelMetadata};
 use human::Target;
 use policy::mlp::{InputNormalisation, Mlp};
-use policy::model::{DataProvenance, Model, ModelMetadata};
 use policy::supervised::TrainConfig;
 use rand::SeedableRng;
 

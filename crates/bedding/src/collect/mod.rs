@@ -13,7 +13,7 @@
 //! 3. CMA-ES stops by itself (pycma criteria, [`Cmaes::stop`]).
 //!
 //! The CMA-ES random stream of pose k is ChaCha8 seeded with the pose seed on stream [`STREAM_CMAES`] (the scene
-//! uses streams 1-3 of the same seed), so a pose's records depend only on (S, k, configuration), never on the
+//! uses its own streams of the same seed, [`task::seeds`]), so a pose's records depend only on (S, k, configuration), never on the
 //! shard, the thread count or earlier poses.
 //!
 //! # Plans and the budget rule ([`Plan`], [`Limit`])
@@ -36,82 +36,24 @@
 //! stored rewards, without simulating. Because everything is deterministic the continued run produces exactly the
 //! records an uninterrupted run would have produced.
 
+use policy::cmaes::{Cmaes, StopReason};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
 
-use crate::cmaes::{BoxBounds, Cmaes, CmaesConfig, CmaesError, StopReason};
-use crate::data::{RolloutRecord, pose_seed};
+use crate::dataset::records::{RolloutRecord, pose_seed};
 
-/// ChaCha8 stream of a pose's CMA-ES draws (the scene uses streams 1-3 of the same pose seed).
-pub const STREAM_CMAES: u64 = 4;
+pub mod config;
+pub mod job;
+pub mod plan;
 
-/// Parameters of the data collection, the `[collect]` section of the configuration.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CollectConfig {
-    /// Reward at or above which a pose counts as solved and the next pose begins, reward points (default: 95).
-    pub reward_threshold: f32,
-    /// Rollouts after which a pose is abandoned, counted in whole generations, so 300 means 304 at λ = 8
-    /// (default: 300).
-    pub max_rollouts_per_pose: u32,
-    /// CMA-ES population λ, candidates per generation (default: 8).
-    pub population: u32,
-    /// CMA-ES initial step size σ0, normalised action units (default: 0.2).
-    pub sigma0: f64,
-    /// CMA-ES start mean x0, normalised action units (default: 0.5 in every coordinate).
-    pub x0: [f64; 4],
-}
+pub use config::{CollectConfig, CollectError, MAX_POPULATION};
+pub use job::{CollectEnd, CollectJob, CollectProgress, collect_to_file};
+pub use plan::{Limit, Plan, Shard};
 
-impl Default for CollectConfig {
-    fn default() -> Self {
-        CollectConfig {
-            // The paper's "reward value of at least 95" (reference.md §9).
-            reward_threshold: 95.0,
-            // "no such action was found after 300 simulation rollouts"; the counter is checked after whole
-            // generations (optimizers.md §1.1, stop 2).
-            max_rollouts_per_pose: 300,
-            // cpu_count()//4 on the authors' 32-core machine, also pycma's default 4 + ⌊3 ln 4⌋ for n = 4.
-            population: 8,
-            // σ0 = 0.2 with CMA_stds = 1: 8.8 cm in x, 21 cm in y.
-            sigma0: 0.2,
-            // Grasp and release both at (0.22, 0.525) m.
-            x0: [0.5; 4],
-        }
-    }
-}
-
-/// Errors of the data collection.
-#[derive(Debug, thiserror::Error)]
-pub enum CollectError {
-    /// A `[collect]` value or a plan value is out of range; the message names the field.
-    #[error("invalid collect config: {0}")]
-    InvalidConfig(String),
-    /// CMA-ES refused its configuration or a `tell`.
-    #[error("cma-es: {0}")]
-    Cmaes(#[from] CmaesError),
-    /// The scene of a pose could not be built.
-    #[error("scene of pose {pose}: {message}")]
-    Scene {
-        /// Global pose index.
-        pose: u64,
-        /// The scene error.
-        message: String,
-    },
-    /// A CMA-ES candidate was not a valid action.
-    #[error("pose {pose}: candidate is not a valid action: {message}")]
-    Action {
-        /// Global pose index.
-        pose: u64,
-        /// The action error.
-        message: String,
-    },
-    /// Stored records do not continue this plan (resume or merge of a file of another plan or a damaged file).
-    #[error("stored records do not match the plan: {0}")]
-    Mismatch(String),
-}
+pub use task::seeds::STREAM_CMAES;
 
 /// Why a pose ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -123,158 +65,6 @@ pub enum PoseStop {
     MaxRollouts,
     /// CMA-ES stopped by itself.
     Cmaes(StopReason),
-}
-
-/// Which poses a file holds: shard `index` of `count` takes poses index, index + count, index + 2 count, ...
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// Shard index K, 0-based.
-    pub index: u32,
-    /// Shard count N, at least 1.
-    pub count: u32,
-}
-
-impl Shard {
-    /// The whole plan in one file.
-    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
-}
-
-/// What ends a collection plan (see the module docs for the exact rule).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Limit {
-    /// A rollout budget B: the first ⌊B/λ⌋ generations in global pose order.
-    Rollouts(u64),
-    /// A pose count P: poses 0..P, each run to its own stop.
-    Poses(u64),
-}
-
-/// A collection plan: master seed, limit and shard.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Plan {
-    /// Master seed; pose k uses scene seed `pose_seed(seed, k)`.
-    pub seed: u64,
-    /// Rollout budget or pose count.
-    pub limit: Limit,
-    /// The part of the plan this run collects.
-    pub shard: Shard,
-}
-
-impl Plan {
-    /// Rejects an empty limit, a shard index outside the shard count, and a sharded rollout budget.
-    pub fn validate(&self, config: &CollectConfig) -> Result<(), CollectError> {
-        let bad = |m: String| Err(CollectError::InvalidConfig(m));
-        if self.shard.count == 0 {
-            return bad("shard count must be at least 1".into());
-        }
-        if self.shard.index >= self.shard.count {
-            return bad(format!(
-                "shard index {} must be below the shard count {}",
-                self.shard.index, self.shard.count
-            ));
-        }
-        match self.limit {
-            Limit::Rollouts(b) => {
-                if b < config.population as u64 {
-                    return bad(format!(
-                        "rollouts must be at least the population {}, got {b}",
-                        config.population
-                    ));
-                }
-                if self.shard.count > 1 {
-                    return bad("a rollout budget cannot be split exactly across shards; shard a pose count (--poses)".into());
-                }
-            }
-            Limit::Poses(0) => return bad("poses must be at least 1".into()),
-            Limit::Poses(_) => {}
-        }
-        Ok(())
-    }
-
-    /// Generations this shard may run: ⌊B/λ⌋ for a rollout budget, unlimited (`None`) for a pose count.
-    pub fn generation_budget(&self, config: &CollectConfig) -> Option<u64> {
-        match self.limit {
-            Limit::Rollouts(b) => Some(b / config.population as u64),
-            Limit::Poses(_) => None,
-        }
-    }
-
-    /// The global pose indices of this shard, in order (unbounded for a rollout budget).
-    pub fn shard_poses(&self) -> impl Iterator<Item = u64> {
-        let end = match self.limit {
-            Limit::Poses(p) => p,
-            Limit::Rollouts(_) => u64::MAX,
-        };
-        (self.shard.index as u64..end).step_by(self.shard.count.max(1) as usize)
-    }
-
-    /// Number of poses of this shard for a pose-count plan, `None` for a rollout budget.
-    pub fn shard_pose_count(&self) -> Option<u64> {
-        match self.limit {
-            Limit::Poses(p) => {
-                let (k, n) = (self.shard.index as u64, self.shard.count as u64);
-                Some(if p > k { (p - k).div_ceil(n) } else { 0 })
-            }
-            Limit::Rollouts(_) => None,
-        }
-    }
-}
-
-/// Largest CMA-ES population [`CollectConfig::validate`] accepts (the 4-D default is 8).
-pub const MAX_POPULATION: u32 = 10_000;
-
-impl CollectConfig {
-    /// Rejects a non-finite threshold, a zero rollout allowance, a population below 3 or above
-    /// [`MAX_POPULATION`], a non-positive σ0 and a start mean outside [-1, 1]^4.
-    pub fn validate(&self) -> Result<(), CollectError> {
-        let bad = |m: String| Err(CollectError::InvalidConfig(m));
-        if !self.reward_threshold.is_finite() {
-            return bad(format!(
-                "collect.reward_threshold must be finite, got {}",
-                self.reward_threshold
-            ));
-        }
-        if self.max_rollouts_per_pose == 0 {
-            return bad("collect.max_rollouts_per_pose must be at least 1".into());
-        }
-        if self.population < 3 {
-            return bad(format!(
-                "collect.population must be at least 3, got {}",
-                self.population
-            ));
-        }
-        // A larger generation would allocate gigabytes in CMA-ES before the first rollout (λ = 4e9 asks for 32 GB).
-        if self.population > MAX_POPULATION {
-            return bad(format!(
-                "collect.population must be at most {MAX_POPULATION}, got {}",
-                self.population
-            ));
-        }
-        if !(self.sigma0.is_finite() && self.sigma0 > 0.0) {
-            return bad(format!(
-                "collect.sigma0 must be finite and positive, got {}",
-                self.sigma0
-            ));
-        }
-        if let Some((i, v)) = self
-            .x0
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !(v.is_finite() && (-1.0..=1.0).contains(*v)))
-        {
-            return bad(format!("collect.x0[{i}] must lie in [-1, 1], got {v}"));
-        }
-        Ok(())
-    }
-
-    /// The CMA-ES configuration of one pose: pycma preset and criteria, population λ, bounds [-1, 1]^4.
-    pub fn cmaes_config(&self) -> CmaesConfig {
-        CmaesConfig {
-            population: Some(self.population as usize),
-            bounds: Some(BoxBounds::uniform(-1.0, 1.0)),
-            ..CmaesConfig::default()
-        }
-    }
 }
 
 /// What is known about one pose: its seed, its use of rollouts, its best reward and how it ended.

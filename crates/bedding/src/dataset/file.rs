@@ -1,18 +1,18 @@
 //! Collection files on disk (JSON Lines: one [`Header`] line, then [`RolloutRecord`] lines): create, resume,
-//! append whole generations, lock, and read for `merge`.
+//! append whole generations, lock, and read (one parser, one torn-line rule, for resume and for every reader).
 //!
 //! Crash safety: a generation's lines go out in one `write_all` followed by `sync_data`, so after `kill -9` the file
 //! ends at a generation boundary, except that a crash inside the write (or a power cut) can leave a torn last line
-//! or a partial last generation. [`CollectFile::open`] with resume drops both, with a warning on stderr, and the
-//! caller replays the rest. The file is locked (`File::try_lock`, an advisory `flock` released by the kernel when
+//! or a partial last generation. [`CollectFile::open`] with resume drops both, with a warning for the caller to
+//! show ([`Opened::warnings`]), and the caller replays the rest. The file is locked (`File::try_lock`, an advisory `flock` released by the kernel when
 //! the process dies) for as long as the [`CollectFile`] lives.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::records::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use anyhow::{Context, Result, bail};
-use policy::data::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 
 /// An open, locked collection file positioned for appending.
 pub struct CollectFile {
@@ -26,6 +26,9 @@ pub struct Opened {
     pub file: CollectFile,
     /// Whole generations already stored.
     pub records: Vec<RolloutRecord>,
+    /// What the resume repaired (a torn last line, a partial last generation), one line each, for the caller to
+    /// show.
+    pub warnings: Vec<String>,
 }
 
 /// The parsed content of a collection file.
@@ -125,8 +128,8 @@ impl CollectFile {
     /// Opens `path` for collecting `header`'s plan. Without `resume` the file must not exist (collected data is
     /// never overwritten). With `resume` a missing or empty file starts afresh, so one command line serves both
     /// the first run and every requeue of a batch job; otherwise the header must equal `header` and the stored
-    /// whole generations are returned, after dropping a torn last line or partial last generation (warning on
-    /// stderr). `population` is the generation size.
+    /// whole generations are returned, after dropping a torn last line or partial last generation (a line in
+    /// [`Opened::warnings`]). `population` is the generation size.
     pub fn open(path: &Path, header: &Header, resume: bool, population: usize) -> Result<Opened> {
         crate::io::check_parent_dir(path)?;
         let existing = path.exists();
@@ -151,8 +154,10 @@ impl CollectFile {
             return Ok(Opened {
                 file: out,
                 records: Vec::new(),
+                warnings: Vec::new(),
             });
         }
+        let mut warnings = Vec::new();
         let file = OpenOptions::new()
             .read(true)
             .append(true)
@@ -169,17 +174,18 @@ impl CollectFile {
         let Some(stored) = &parsed.header else {
             // Empty, or only a torn header: nothing was collected yet.
             if !bytes.is_empty() {
-                eprintln!(
-                    "warning: {}: dropped a torn header line ({} bytes)",
+                warnings.push(format!(
+                    "{}: dropped a torn header line ({} bytes)",
                     path.display(),
                     bytes.len()
-                );
+                ));
             }
             out.truncate(0)?;
             out.write_header(header)?;
             return Ok(Opened {
                 file: out,
                 records: Vec::new(),
+                warnings,
             });
         };
         if let Some(field) = stored.first_difference(header) {
@@ -189,11 +195,11 @@ impl CollectFile {
             );
         }
         if parsed.torn_bytes > 0 {
-            eprintln!(
-                "warning: {}: dropped a torn last line ({} bytes)",
+            warnings.push(format!(
+                "{}: dropped a torn last line ({} bytes)",
                 path.display(),
                 parsed.torn_bytes
-            );
+            ));
         }
         let mut records = parsed.records;
         // Drop a partial last generation: the trailing run of records sharing (pose, generation).
@@ -214,11 +220,11 @@ impl CollectFile {
             None => 0,
         };
         if keep < records.len() {
-            eprintln!(
-                "warning: {}: dropped {} records of an unfinished last generation",
+            warnings.push(format!(
+                "{}: dropped {} records of an unfinished last generation",
                 path.display(),
                 records.len() - keep
-            );
+            ));
             records.truncate(keep);
         }
         let end = if keep == 0 {
@@ -229,7 +235,11 @@ impl CollectFile {
         if end < bytes.len() as u64 {
             out.truncate(end)?;
         }
-        Ok(Opened { file: out, records })
+        Ok(Opened {
+            file: out,
+            records,
+            warnings,
+        })
     }
 
     fn truncate(&mut self, len: u64) -> Result<()> {

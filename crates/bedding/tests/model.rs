@@ -1,11 +1,11 @@
 //! Model files: bitwise round trip, PyTorch-compatible layout, and refusal of every kind of damaged or foreign file.
 
-use human::Target;
-use policy::mlp::{InputNormalisation, Mlp};
-use policy::model::{
+use bedding::model::{
     DataProvenance, METADATA_KEY, MODEL_FORMAT_VERSION, Model, ModelMetadata, ObservationError,
     check_observation, parse_observation,
 };
+use human::Target;
+use policy::mlp::{InputNormalisation, Mlp};
 use policy::supervised::TrainConfig;
 use proptest::prelude::*;
 use rand::SeedableRng;

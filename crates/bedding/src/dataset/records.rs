@@ -3,13 +3,13 @@
 //! A collection file is one [`Header`] line followed by one [`RolloutRecord`] line per rollout, in pose order and,
 //! within a pose, in generation and candidate order. Records are appended a whole generation at a time, so a file
 //! never holds a torn record except, after a crash, a partial last line, which `--resume` drops with a warning.
-//! Files and I/O belong to the `cli` crate; this module only defines and checks the data.
+//! The file side (locking, resume, the reader) is [`super::file`]; this module only defines and checks the data.
 
 use human::Target;
 use serde::{Deserialize, Serialize};
 use task::{Counts, Reward, Rollout};
 
-use crate::collect::{Limit, Plan, Shard};
+use crate::collect::plan::{Limit, Plan, Shard};
 
 /// The `format` field of every collection header.
 pub const COLLECT_FORMAT: &str = "bedding-collect";
@@ -41,7 +41,7 @@ pub struct Header {
     pub vary_body: bool,
     /// Hash (FNV-1a 64, hex) of the canonical JSON of the full configuration; equal plans have equal hashes.
     pub config_hash: String,
-    /// The full configuration (the `cli::config::Config` TOML tree as JSON).
+    /// The full configuration (the [`crate::config::Config`] TOML tree as JSON).
     pub config: serde_json::Value,
 }
 
@@ -155,12 +155,7 @@ impl RolloutRecord {
 /// The scene seed of pose `k` of a plan with master seed `seed` (SplitMix64 of both, so neighbouring poses and
 /// neighbouring master seeds give unrelated scenes).
 pub fn pose_seed(seed: u64, k: u64) -> u64 {
-    let mut z = seed
-        ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            .wrapping_add(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    policy::random::derive_seed(seed, k)
 }
 
 /// FNV-1a 64 of bytes, as 16 hex digits (config and data-file fingerprints).

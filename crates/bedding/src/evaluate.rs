@@ -6,32 +6,19 @@
 //! order; every number in the summary is accumulated in that order, so the same inputs give the same report
 //! whatever the thread count.
 //!
-//! Policies ([`EvalPolicy`]):
-//! - a trained [`Model`]: its deterministic action on the pose's observation (as the paper's CMA-ES model);
-//! - `Random`: a uniform action in [-1, 1]^4 from the episode's own ChaCha8 stream ([`STREAM_RANDOM_POLICY`]),
-//!   the floor;
-//! - `Oracle`: a fresh CMA-ES on the pose at the collection's budget ([`PoseRun`], reference.md §9), reporting the
-//!   best rollout it found, the ceiling for a policy that sees only the observation.
+//! The policy is any [`Policy`]: a trained model, the random floor or the CMA-ES oracle ([`crate::policy`]).
 
 use human::Target;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use task::{Action, Counts, Metrics, Outcome, Reward, Scene, SceneSpec, TaskConfig, rollout};
+use task::{Counts, Metrics, Reward, Scene, SceneSpec, TaskConfig};
 
-use crate::collect::{CollectConfig, PoseRun};
-use crate::data::{RolloutRecord, pose_seed};
-use crate::model::Model;
-use crate::ppo::PpoModel;
+use crate::dataset::pose_seed;
+use crate::policy::{EpisodeSeeds, Oracle, Policy};
 
 /// XOR-ed into the master seed before deriving evaluation pose seeds ("evalpose" in ASCII), so they differ from
 /// the collection's `pose_seed(seed, k)`.
 pub const EVAL_POSE_SALT: u64 = 0x6576_616c_706f_7365;
-/// ChaCha8 stream of the random policy's draws (the scene uses streams 1-3 and CMA-ES stream 4 of a pose seed).
-pub const STREAM_RANDOM_POLICY: u64 = 5;
-/// ChaCha8 stream of a sampled PPO action's noise.
-pub const STREAM_PPO_SAMPLE: u64 = 6;
 
 /// The scene seed of evaluation episode `k` under master seed `seed`.
 pub fn eval_pose_seed(seed: u64, k: u64) -> u64 {
@@ -70,38 +57,6 @@ impl EvalConfig {
             ));
         }
         Ok(())
-    }
-}
-
-/// The policy under evaluation.
-#[derive(Clone, Copy, Debug)]
-pub enum EvalPolicy<'a> {
-    /// A trained model's deterministic action.
-    Model(&'a Model),
-    /// A PPO actor: its squashed mean action, or with `sample` a draw from the episode's own ChaCha8 stream
-    /// ([`STREAM_PPO_SAMPLE`]), as the reference's RLlib `compute_action` (reference.md §12).
-    Ppo {
-        /// The model.
-        model: &'a PpoModel,
-        /// Sample the action instead of taking the mean.
-        sample: bool,
-    },
-    /// Uniform random actions (the floor).
-    Random,
-    /// Per-pose CMA-ES with this budget (the ceiling).
-    Oracle(&'a CollectConfig),
-}
-
-impl EvalPolicy<'_> {
-    /// `model`, `random` or `oracle`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            EvalPolicy::Model(_) => "model",
-            EvalPolicy::Ppo { sample: false, .. } => "ppo",
-            EvalPolicy::Ppo { sample: true, .. } => "ppo-sampled",
-            EvalPolicy::Random => "random",
-            EvalPolicy::Oracle(_) => "oracle",
-        }
     }
 }
 
@@ -205,7 +160,7 @@ pub struct EvalReport {
 pub fn evaluate(
     task: &TaskConfig,
     target: Target,
-    policy: EvalPolicy<'_>,
+    policy: &dyn Policy,
     config: &EvalConfig,
     seed: u64,
     on_episode: &(dyn Fn(&Episode) + Sync),
@@ -213,10 +168,6 @@ pub fn evaluate(
     config.validate()?;
     task.validate()
         .map_err(|e| EvalError::InvalidConfig(e.to_string()))?;
-    if let EvalPolicy::Oracle(c) = policy {
-        c.validate()
-            .map_err(|e| EvalError::InvalidConfig(e.to_string()))?;
-    }
     let spec = SceneSpec {
         vary_blanket: config.vary_blanket,
         vary_body: config.vary_body,
@@ -239,7 +190,7 @@ pub fn evaluate(
 fn episode(
     task: &TaskConfig,
     spec: SceneSpec,
-    policy: EvalPolicy<'_>,
+    policy: &dyn Policy,
     seed: u64,
     k: u32,
 ) -> Result<Episode, EvalError> {
@@ -249,96 +200,41 @@ fn episode(
         pose_seed: ps,
         message: e.to_string(),
     })?;
-    let policy_error = |message: String| EvalError::Policy {
+    let seeds = EpisodeSeeds {
+        plan_seed: seed ^ EVAL_POSE_SALT,
+        index: k as u64,
+        pose_seed: ps,
+    };
+    let p = policy.play(&scene, &seeds).map_err(|e| EvalError::Policy {
         episode: k,
-        message,
+        message: e.to_string(),
+    })?;
+    Ok(Episode {
+        episode: k,
+        pose_seed: ps,
+        observation: scene.observation.0,
+        action: p.action,
+        reward: p.reward,
+        counts: p.counts,
+        metrics: p.metrics,
+        clipped: p.clipped,
+        diverged: p.diverged,
+        rollouts: p.rollouts,
+    })
+}
+
+/// The oracle of the configured collection with its per-pose budget replaced by `rollouts_per_pose`, validated
+/// (the one place `eval --policy oracle` and the pipeline build it).
+pub fn oracle(
+    collect: &crate::collect::CollectConfig,
+    rollouts_per_pose: u32,
+) -> Result<Oracle, crate::collect::CollectError> {
+    let collect = crate::collect::CollectConfig {
+        max_rollouts_per_pose: rollouts_per_pose,
+        ..collect.clone()
     };
-    let single = |action: Action| {
-        let r = rollout(&scene, &action);
-        Episode {
-            episode: k,
-            pose_seed: ps,
-            observation: scene.observation.0,
-            action: action.unit(),
-            reward: r.reward,
-            counts: r.counts,
-            metrics: r.metrics,
-            clipped: r.clipped,
-            diverged: matches!(r.outcome, Outcome::Diverged { .. }),
-            rollouts: 1,
-        }
-    };
-    match policy {
-        EvalPolicy::Model(model) => {
-            let action = model
-                .act(&scene.observation)
-                .map_err(|e| policy_error(e.to_string()))?;
-            Ok(single(action))
-        }
-        EvalPolicy::Ppo { model, sample } => {
-            let action = if sample {
-                let mut rng = ChaCha8Rng::seed_from_u64(ps);
-                rng.set_stream(STREAM_PPO_SAMPLE);
-                model.act_sampled(&scene.observation, &mut rng)
-            } else {
-                model.act(&scene.observation)
-            }
-            .map_err(|e| policy_error(e.to_string()))?;
-            Ok(single(action))
-        }
-        EvalPolicy::Random => {
-            let mut rng = ChaCha8Rng::seed_from_u64(ps);
-            rng.set_stream(STREAM_RANDOM_POLICY);
-            let unit: [f32; 4] = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
-            Ok(single(
-                Action::new(unit).map_err(|e| policy_error(e.to_string()))?,
-            ))
-        }
-        EvalPolicy::Oracle(collect) => {
-            // PoseRun derives its pose seed as pose_seed(master, k): with the salted master it is this scene's.
-            let mut run = PoseRun::new(collect, seed ^ EVAL_POSE_SALT, k as u64)
-                .map_err(|e| policy_error(e.to_string()))?;
-            debug_assert_eq!(run.summary().pose_seed, ps);
-            let mut best: Option<RolloutRecord> = None;
-            loop {
-                let candidates = run.ask();
-                let records = run
-                    .evaluate(&scene, &candidates)
-                    .map_err(|e| policy_error(e.to_string()))?;
-                for r in &records {
-                    // The first of equal rewards wins, so the choice is independent of scheduling.
-                    if best
-                        .as_ref()
-                        .is_none_or(|b| r.reward.total > b.reward.total)
-                    {
-                        best = Some(r.clone());
-                    }
-                }
-                let rewards: Vec<f32> = records.iter().map(|r| r.reward.total).collect();
-                if run
-                    .tell(&candidates, &rewards)
-                    .map_err(|e| policy_error(e.to_string()))?
-                    .is_some()
-                {
-                    break;
-                }
-            }
-            let b = best.ok_or_else(|| policy_error("the oracle ran no rollout".into()))?;
-            let metrics = Metrics::from_counts(&b.counts);
-            Ok(Episode {
-                episode: k,
-                pose_seed: ps,
-                observation: scene.observation.0,
-                action: b.action,
-                reward: b.reward,
-                counts: b.counts,
-                metrics,
-                clipped: b.clipped,
-                diverged: b.outcome == "diverged",
-                rollouts: run.summary().rollouts,
-            })
-        }
-    }
+    collect.validate()?;
+    Ok(Oracle { collect })
 }
 
 fn summarise(

@@ -19,10 +19,10 @@ use safetensors::tensor::{Dtype, SafeTensorError, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 use task::{Action, OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 
-use crate::mlp::{
+use policy::mlp::{
     ACTIVATIONS, Activation, InputNormalisation, LAYER_SIZES, LayerParameters, Mlp, TENSOR_NAMES,
 };
-use crate::supervised::TrainConfig;
+use policy::supervised::TrainConfig;
 
 /// The `format` field of the metadata.
 pub const MODEL_FORMAT: &str = "bedding-mlp";
@@ -141,7 +141,7 @@ pub enum ModelError {
     },
     /// The network failed.
     #[error("model network: {0}")]
-    Mlp(#[from] crate::mlp::MlpError),
+    Mlp(#[from] policy::mlp::MlpError),
 }
 
 /// A trained policy: the network and its metadata, consistent by construction.
@@ -190,7 +190,7 @@ impl Model {
         let y = self.mlp.predict(&observation.0)?;
         // tanh keeps every component in [-1, 1], so this cannot fail for finite weights and inputs.
         Action::new(y).map_err(|e| {
-            ModelError::Mlp(crate::mlp::MlpError::Invalid(format!(
+            ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
                 "network output: {e}"
             )))
         })
@@ -253,7 +253,7 @@ impl Model {
         }
         let mlp =
             Mlp::from_parameters(&layers, metadata.normalisation.clone()).map_err(|e| match e {
-                crate::mlp::MlpError::Invalid(m) => ModelError::Tensors(m),
+                policy::mlp::MlpError::Invalid(m) => ModelError::Tensors(m),
                 other => ModelError::Mlp(other),
             })?;
         Model::new(mlp, metadata)

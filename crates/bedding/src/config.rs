@@ -1,4 +1,5 @@
-//! The whole configuration: built-in defaults, then a TOML file (`--config`), then flags; validated once.
+//! The whole configuration: built-in defaults, then a TOML file (`--config`), then flags; validated once; and its
+//! hash, the fingerprint stored in every collection header.
 
 use std::path::Path;
 
@@ -33,7 +34,7 @@ pub struct Config {
     /// Reward.
     pub reward: RewardConfig,
     /// CMA-ES data collection (`bedding collect`).
-    pub collect: policy::collect::CollectConfig,
+    pub collect: crate::collect::CollectConfig,
 }
 
 impl Default for Config {
@@ -50,7 +51,7 @@ impl Default for Config {
             pose: t.pose,
             rollout: t.rollout,
             reward: t.reward,
-            collect: policy::collect::CollectConfig::default(),
+            collect: crate::collect::CollectConfig::default(),
         }
     }
 }
@@ -71,6 +72,16 @@ impl Config {
             anyhow::anyhow!("config {}{at}: {msg}", path.display())
         })?;
         Ok(config)
+    }
+
+    /// The configuration as a JSON tree (the `config` field of a collection header).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("the config serialises")
+    }
+
+    /// FNV-1a 64 (16 hex digits) of the compact JSON of [`Config::to_json`]: equal configurations, equal hashes.
+    pub fn hash(&self) -> String {
+        config_hash(&self.to_json())
     }
 
     /// The defaults as pretty TOML.
@@ -98,6 +109,12 @@ impl Config {
             .validate()
             .map_err(|e| anyhow::anyhow!("invalid config: {e}"))
     }
+}
+
+/// FNV-1a 64 (16 hex digits) of the compact JSON of a configuration tree.
+pub fn config_hash(config_json: &serde_json::Value) -> String {
+    let text = serde_json::to_string(config_json).expect("a JSON tree serialises");
+    crate::dataset::fnv1a_hex(text.as_bytes())
 }
 
 fn line_of(text: &str, byte: usize) -> usize {

@@ -1,0 +1,153 @@
+//! A collection into a file: the header of the plan, the locked file (created, or resumed with its repairs), the
+//! collection loop appending each generation, and a stop between generations.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use task::{PoseMode, SceneSpec};
+
+use super::{CollectFailure, CollectSummary, GenerationReport, Limit, Plan, Shard, collect};
+use crate::config::Config;
+use crate::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, CollectFile, Header};
+use crate::stop::StopToken;
+
+/// What to collect and where.
+#[derive(Clone, Debug)]
+pub struct CollectJob {
+    /// The configuration (target, seed, simulator, `[collect]`).
+    pub config: Config,
+    /// Rollout budget or pose count.
+    pub limit: Limit,
+    /// The part of the plan this file holds.
+    pub shard: Shard,
+    /// Randomise the blanket's drop pose.
+    pub vary_blanket: bool,
+    /// Randomise the body shape.
+    pub vary_body: bool,
+    /// The collection file.
+    pub out: PathBuf,
+    /// Continue the file if it exists (a missing file starts afresh); without it the file must not exist.
+    pub resume: bool,
+}
+
+impl CollectJob {
+    /// The plan of the job.
+    pub fn plan(&self) -> Plan {
+        Plan {
+            seed: self.config.seed,
+            limit: self.limit,
+            shard: self.shard,
+        }
+    }
+
+    /// The header of the job's file.
+    pub fn header(&self) -> Header {
+        let config_json = self.config.to_json();
+        Header {
+            format: COLLECT_FORMAT.into(),
+            format_version: COLLECT_FORMAT_VERSION,
+            bedding_version: env!("CARGO_PKG_VERSION").into(),
+            target: self.config.target,
+            seed: self.config.seed,
+            limit: self.limit,
+            shard: [self.shard.index, self.shard.count],
+            vary_blanket: self.vary_blanket,
+            vary_body: self.vary_body,
+            config_hash: crate::config::config_hash(&config_json),
+            config: config_json,
+        }
+    }
+
+    /// The default file name: `collect-<target>-seed<S>.jsonl`, or `...-shard<K>of<N>.jsonl`.
+    pub fn default_out(config: &Config, shard: Shard) -> PathBuf {
+        let shard_part = if shard.count > 1 {
+            format!("-shard{}of{}", shard.index, shard.count)
+        } else {
+            String::new()
+        };
+        PathBuf::from(format!(
+            "collect-{}-seed{}{shard_part}.jsonl",
+            config.target, config.seed
+        ))
+    }
+}
+
+/// Progress of a collection into a file.
+#[derive(Clone, Copy, Debug)]
+pub enum CollectProgress<'a> {
+    /// The file is open: the rollouts already stored (after a resume), and what the resume repaired.
+    Opened {
+        /// Rollouts stored before this run.
+        stored_rollouts: u64,
+        /// One line per repair (a torn line, a partial generation).
+        warnings: &'a [String],
+    },
+    /// A generation was written.
+    Generation(&'a GenerationReport<'a>),
+}
+
+/// How a collection into a file ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CollectEnd {
+    /// The plan is complete.
+    Finished(CollectSummary),
+    /// The stop token was set; the file holds this many rollouts in whole generations.
+    Stopped {
+        /// Rollouts in the file.
+        stored_rollouts: u64,
+    },
+}
+
+/// Runs (or continues) a collection job; `progress` sees the opened file and every written generation; the stop
+/// token is polled after every written generation.
+pub fn collect_to_file(
+    job: &CollectJob,
+    stop: &StopToken,
+    mut progress: impl FnMut(CollectProgress<'_>),
+) -> Result<CollectEnd> {
+    let config = &job.config;
+    config.validate()?;
+    config.collect.validate()?;
+    let plan = job.plan();
+    plan.validate(&config.collect)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let header = job.header();
+    let population = config.collect.population as usize;
+    let opened = CollectFile::open(&job.out, &header, job.resume, population)?;
+    let mut file = opened.file;
+    let mut stored_rollouts = opened.records.len() as u64;
+    progress(CollectProgress::Opened {
+        stored_rollouts,
+        warnings: &opened.warnings,
+    });
+    let spec = SceneSpec {
+        target: config.target,
+        pose: PoseMode::Random,
+        vary_blanket: job.vary_blanket,
+        vary_body: job.vary_body,
+    };
+    let result = collect(
+        &config.task(),
+        spec,
+        &config.collect,
+        &plan,
+        &opened.records,
+        |g| {
+            file.append(g.records).map_err(Some)?;
+            stored_rollouts += g.records.len() as u64;
+            progress(CollectProgress::Generation(g));
+            // Between generations: the file now ends at a generation boundary.
+            if stop.is_requested() {
+                return Err(None::<anyhow::Error>);
+            }
+            Ok(())
+        },
+    );
+    // The callback's error: `Some` a failed write, `None` a stop between generations.
+    match result {
+        Ok(s) => Ok(CollectEnd::Finished(s)),
+        Err(CollectFailure::Collect(e)) => anyhow::bail!("{}: {e}", job.out.display()),
+        Err(CollectFailure::Callback(Some(e))) => Err(e),
+        Err(CollectFailure::Callback(None)) => Ok(CollectEnd::Stopped { stored_rollouts }),
+    }
+}

@@ -1,0 +1,33 @@
+//! The bedding library both front ends (the `bedding` command line and the Python package) call.
+//!
+//! - [`config`]: the whole configuration tree (defaults, TOML, validation) and its hash.
+//! - [`dataset`]: collection files: records, and the file side (append a generation at a time, lock, resume with
+//!   torn-line repair, the one reader).
+//! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable.
+//! - [`model`], [`ppo_model`]: the model files of the two learners.
+//! - [`policy`]: the [`policy::Policy`] trait (MLP, PPO, random, oracle) and the one loader of model files.
+//! - [`train`]: the supervised training and the checkpointed PPO loop with its resume rule.
+//! - [`evaluate`]: seeded evaluation of a policy over fresh poses.
+//! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices).
+//! - [`stop`]: the stop token long loops poll between their steps.
+//!
+//! The library owns the loops and their resume logic; the caller owns storage paths, cancellation (it sets the
+//! [`stop::StopToken`]) and display (it receives progress callbacks). Nothing here prints, parses flags or
+//! installs signal handlers.
+
+#![forbid(unsafe_code)]
+
+pub mod collect;
+pub mod config;
+pub mod dataset;
+pub mod evaluate;
+pub mod io;
+pub mod model;
+pub mod policy;
+pub mod ppo_model;
+pub mod stop;
+pub mod train;
+
+// The networks of the `policy` crate are built for the task's observation and action widths.
+const _: () = assert!(::policy::OBSERVATION_DIM == task::OBSERVATION_LEN);
+const _: () = assert!(::policy::ACTION_DIM == task::ACTION_COMPONENTS.len());

@@ -1,0 +1,186 @@
+//! PPO model files: the actor of a [`Ppo`] run as one `.safetensors` file (tensors `actor.{0,2,4}.{weight,bias}`
+//! `[out, in]`, plus `actor.log_std` for a free log-std) with [`PpoModelMetadata`] JSON in the header's
+//! `__metadata__` map under [`crate::model::METADATA_KEY`]. No I/O: the caller reads and writes the bytes.
+
+use std::collections::HashMap;
+
+use human::Target;
+use policy::ppo::{Actor, Ppo, PpoConfig, PpoError, Preset};
+use rand::Rng;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+use task::{Action, Observation};
+
+/// The `format` field of a PPO model file's metadata.
+pub const PPO_MODEL_FORMAT: &str = "bedding-ppo";
+/// Version of the PPO model file layout.
+pub const PPO_MODEL_FORMAT_VERSION: u32 = 1;
+
+/// What a PPO model file says about itself.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoModelMetadata {
+    /// Always [`PPO_MODEL_FORMAT`].
+    pub format: String,
+    /// Always [`PPO_MODEL_FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Version of bedding that trained it.
+    pub bedding_version: String,
+    /// The body part the policy uncovers.
+    pub target: Target,
+    /// The preset the run started from, if any.
+    pub preset: Option<Preset>,
+    /// The hyperparameters.
+    pub config: PpoConfig,
+    /// The PPO seed.
+    pub seed: u64,
+    /// Iterations trained.
+    pub iterations: u32,
+    /// Rollouts trained on.
+    pub rollouts: u64,
+    /// Mean batch reward of the last iteration.
+    pub final_mean_reward: Option<f64>,
+    /// Mean batch F1 of the last iteration.
+    pub final_mean_f1: Option<f64>,
+}
+
+/// A trained PPO actor with its metadata: a `.safetensors` file (tensors `actor.{0,2,4}.{weight,bias}` `[out, in]`
+/// plus `actor.log_std` for a free log-std) whose `__metadata__["bedding"]` is [`PpoModelMetadata`] JSON.
+#[derive(Clone, Debug)]
+pub struct PpoModel {
+    actor: Actor,
+    metadata: PpoModelMetadata,
+}
+
+impl PpoModel {
+    /// The model of a run's current actor.
+    pub fn from_run(run: &Ppo, target: Target, preset: Option<Preset>) -> PpoModel {
+        let last = run.log().last();
+        PpoModel {
+            actor: run.actor().clone(),
+            metadata: PpoModelMetadata {
+                format: PPO_MODEL_FORMAT.into(),
+                format_version: PPO_MODEL_FORMAT_VERSION,
+                bedding_version: env!("CARGO_PKG_VERSION").into(),
+                target,
+                preset,
+                config: run.config().clone(),
+                seed: run.seed(),
+                iterations: run.iteration(),
+                rollouts: run.rollouts(),
+                final_mean_reward: last.map(|l| l.mean_reward),
+                final_mean_f1: last.and_then(|l| l.mean_f1),
+            },
+        }
+    }
+
+    /// The actor.
+    pub fn actor(&self) -> &Actor {
+        &self.actor
+    }
+
+    /// The metadata.
+    pub fn metadata(&self) -> &PpoModelMetadata {
+        &self.metadata
+    }
+
+    /// The deterministic action (squashed mean).
+    pub fn act(&self, observation: &Observation) -> Result<Action, PpoError> {
+        let a = self.actor.mean_action(&observation.0)?;
+        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
+    }
+
+    /// A sampled action (the reference's RLlib `compute_action` with exploration).
+    pub fn act_sampled(
+        &self,
+        observation: &Observation,
+        rng: &mut impl Rng,
+    ) -> Result<Action, PpoError> {
+        let a = self.actor.sample_action(&observation.0, rng)?;
+        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
+    }
+
+    /// The file's bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, PpoError> {
+        let named = self.actor.named()?;
+        let bytes: Vec<Vec<u8>> = named
+            .iter()
+            .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
+            .collect();
+        let views = named
+            .iter()
+            .zip(&bytes)
+            .map(|((name, shape, _), b)| {
+                TensorView::new(Dtype::F32, shape.clone(), b)
+                    .map(|v| (name.clone(), v))
+                    .map_err(|e| PpoError::Format(format!("{e:?}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let json =
+            serde_json::to_string(&self.metadata).map_err(|e| PpoError::Format(e.to_string()))?;
+        let info = Some(HashMap::from([(
+            crate::model::METADATA_KEY.to_string(),
+            json,
+        )]));
+        safetensors::tensor::serialize(views, &info).map_err(|e| PpoError::Format(format!("{e:?}")))
+    }
+
+    /// Parses and checks a PPO model file.
+    pub fn from_bytes(bytes: &[u8]) -> Result<PpoModel, PpoError> {
+        let (_, header) = SafeTensors::read_metadata(bytes)
+            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
+        let text = header
+            .metadata()
+            .as_ref()
+            .and_then(|m| m.get(crate::model::METADATA_KEY))
+            .ok_or_else(|| {
+                PpoError::Format(
+                    "no \"bedding\" entry in __metadata__ (not a bedding model)".into(),
+                )
+            })?;
+        let metadata: PpoModelMetadata = serde_json::from_str(text)
+            .map_err(|e| PpoError::Format(format!("ppo model metadata: {e}")))?;
+        if metadata.format != PPO_MODEL_FORMAT
+            || metadata.format_version != PPO_MODEL_FORMAT_VERSION
+        {
+            return Err(PpoError::Format(format!(
+                "model format {:?} version {}, expected {PPO_MODEL_FORMAT:?} version {PPO_MODEL_FORMAT_VERSION}",
+                metadata.format, metadata.format_version
+            )));
+        }
+        metadata.config.validate()?;
+        let st = SafeTensors::deserialize(bytes)
+            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
+        let mut map = HashMap::new();
+        for (name, view) in st.tensors() {
+            if view.dtype() != Dtype::F32 {
+                return Err(PpoError::Format(format!(
+                    "tensor {name} is {:?}, expected F32",
+                    view.dtype()
+                )));
+            }
+            let v: Vec<f32> = view
+                .data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            map.insert(name, (view.shape().to_vec(), v));
+        }
+        let actor = Actor::from_named(metadata.config.log_std, metadata.config.squash, &map)?;
+        Ok(PpoModel { actor, metadata })
+    }
+
+    /// Whether `bytes` carry a PPO model's metadata (so a loader can pick the format).
+    pub fn is_ppo_file(bytes: &[u8]) -> bool {
+        SafeTensors::read_metadata(bytes)
+            .ok()
+            .and_then(|(_, h)| {
+                h.metadata()
+                    .as_ref()
+                    .and_then(|m| m.get(crate::model::METADATA_KEY))
+                    .cloned()
+            })
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| v.get("format").and_then(|f| f.as_str()) == Some(PPO_MODEL_FORMAT))
+    }
+}

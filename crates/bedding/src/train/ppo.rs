@@ -1,0 +1,305 @@
+//! PPO on fresh random poses (reference.md §11, optimizers.md §3) as a checkpointed, resumable run: a
+//! per-iteration CSV log, a checkpoint every K iterations and at a stop, and the actor written as a `bedding-ppo`
+//! model at the end.
+//!
+//! The resume rule: a checkpoint beside the model ([`checkpoint_path`]) continues only a run of the same target,
+//! preset, PPO settings, seed and simulator configuration ([`read_checkpoint`]); the continued run is
+//! bit-identical to an uninterrupted one.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use human::Target;
+use policy::ppo::{
+    ACT_DIM, Checkpoint, Episodes, IterationLog, OBS_DIM, Ppo, PpoConfig, Preset, StepOutcome,
+};
+use serde::{Deserialize, Serialize};
+use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
+
+use crate::dataset::pose_seed;
+use crate::ppo_model::PpoModel;
+use crate::stop::StopToken;
+
+/// XOR-ed into the PPO seed for the training scenes ("ppo pose" in ASCII), so they differ from collection and
+/// evaluation poses.
+pub const PPO_POSE_SALT: u64 = 0x7070_6f20_706f_7365;
+
+/// The bedding task: episode `index` is a fresh random pose with scene seed
+/// `pose_seed(seed ^ PPO_POSE_SALT, index)`.
+#[derive(Clone, Debug)]
+pub struct BeddingEpisodes {
+    /// Simulator configuration.
+    pub task: TaskConfig,
+    /// Target and randomisation.
+    pub spec: SceneSpec,
+    /// Master seed of the training poses.
+    pub seed: u64,
+}
+
+impl BeddingEpisodes {
+    /// The scene seed of rollout `index`.
+    pub fn scene_seed(&self, index: u64) -> u64 {
+        pose_seed(self.seed ^ PPO_POSE_SALT, index)
+    }
+}
+
+impl Episodes for BeddingEpisodes {
+    type Context = Scene;
+    fn reset(&self, index: u64) -> Result<(Scene, [f32; OBS_DIM]), String> {
+        let scene = Scene::build(&self.task, self.spec, self.scene_seed(index))
+            .map_err(|e| e.to_string())?;
+        let obs = scene.observation.0;
+        Ok((scene, obs))
+    }
+    fn step(&self, scene: &Scene, action: [f32; ACT_DIM]) -> Result<StepOutcome, String> {
+        let action = Action::new(action).map_err(|e| e.to_string())?;
+        let r = rollout(scene, &action);
+        Ok(StepOutcome {
+            reward: r.reward.total,
+            f1: Some(r.metrics.f1),
+        })
+    }
+}
+
+/// The checkpoint path beside a model: `model.safetensors` → `model.ckpt.json`.
+pub fn checkpoint_path(model: &Path) -> PathBuf {
+    model.with_extension("ckpt.json")
+}
+
+/// A checkpoint file: the run plus what the run was for.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CheckpointFile {
+    target: Target,
+    preset: Preset,
+    /// The simulator configuration as compact JSON (so a resume cannot silently switch physics).
+    task: String,
+    run: Checkpoint,
+}
+
+/// Why a checkpoint cannot continue the requested run.
+#[derive(Debug, thiserror::Error)]
+pub enum ResumeError {
+    /// The file could not be read or parsed.
+    #[error("{0}")]
+    Unreadable(String),
+    /// The checkpoint belongs to another run; the message says which part differs.
+    #[error("{0}")]
+    OtherRun(String),
+}
+
+/// Reads the checkpoint `ckpt_file` and checks that it belongs to a run of this target, preset, PPO settings,
+/// seed and simulator configuration (`task_json`, the compact JSON of the [`TaskConfig`]), so that resuming it
+/// continues that run; the run state on success, else why it cannot be resumed.
+pub fn read_checkpoint(
+    ckpt_file: &Path,
+    target: Target,
+    preset: Preset,
+    ppo_config: &PpoConfig,
+    seed: u64,
+    task_json: &str,
+) -> Result<Checkpoint, ResumeError> {
+    let text = std::fs::read_to_string(ckpt_file).map_err(|e| {
+        ResumeError::Unreadable(format!(
+            "cannot read checkpoint {}: {e}",
+            ckpt_file.display()
+        ))
+    })?;
+    let c: CheckpointFile = serde_json::from_str(&text).map_err(|e| {
+        ResumeError::Unreadable(format!(
+            "{} is not a PPO checkpoint: {e}",
+            ckpt_file.display()
+        ))
+    })?;
+    let other = |m: String| Err(ResumeError::OtherRun(m));
+    if c.target != target {
+        return other(format!(
+            "the checkpoint is for target {}, not {target}",
+            c.target
+        ));
+    }
+    if c.preset != preset || c.run.config != *ppo_config {
+        return other(format!(
+            "the checkpoint was made with other PPO settings (preset {})",
+            c.preset
+        ));
+    }
+    if c.run.seed != seed {
+        return other(format!(
+            "the checkpoint has seed {}, not {seed}",
+            c.run.seed
+        ));
+    }
+    if c.task != task_json {
+        return other("the checkpoint was made with another simulator configuration".into());
+    }
+    Ok(c.run)
+}
+
+/// What a PPO run trains and where it writes.
+#[derive(Clone, Debug)]
+pub struct PpoJob {
+    /// The body part.
+    pub target: Target,
+    /// The preset the settings came from.
+    pub preset: Preset,
+    /// The PPO settings (the preset, possibly overridden).
+    pub config: PpoConfig,
+    /// The PPO seed (initialisation, noise, shuffles, training poses).
+    pub seed: u64,
+    /// The simulator configuration.
+    pub task: TaskConfig,
+    /// Rollouts to train on, rounded up to whole iterations.
+    pub rollouts: u64,
+    /// Write a checkpoint every this many iterations (0: only at the end or at a stop).
+    pub checkpoint_every: u32,
+    /// The model file; the log and checkpoint go beside it ([`super::log_path`], [`checkpoint_path`]).
+    pub out: PathBuf,
+    /// Continue from the checkpoint beside `out`.
+    pub resume: bool,
+}
+
+impl PpoJob {
+    /// Iterations the job runs in total.
+    pub fn iterations(&self) -> u32 {
+        self.rollouts
+            .div_ceil(self.config.rollouts_per_iteration as u64) as u32
+    }
+}
+
+/// How a PPO run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PpoEnd {
+    /// All iterations ran; the model is written.
+    Finished,
+    /// The stop token was set; a checkpoint of the whole iterations so far is written, no model.
+    Stopped,
+}
+
+/// Why a PPO run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PpoJobError {
+    /// The settings were refused.
+    #[error("{0}")]
+    Config(policy::ppo::PpoError),
+    /// `rollouts` is 0.
+    #[error("rollouts must be at least 1")]
+    NoRollouts,
+    /// The checkpoint to resume is unusable.
+    #[error("{0}")]
+    Resume(ResumeError),
+    /// The run failed.
+    #[error(transparent)]
+    Other(#[from] anyhow::Error),
+}
+
+/// The state of a finished or stopped run.
+pub struct PpoOutcome {
+    /// The run (iteration, rollouts, log, actor).
+    pub run: Ppo,
+    /// How it ended.
+    pub end: PpoEnd,
+    /// The per-iteration log CSV.
+    pub log_path: PathBuf,
+    /// The checkpoint.
+    pub checkpoint_path: PathBuf,
+}
+
+/// Runs (or with `job.resume` continues) a PPO job. `progress` sees the run after it is created or resumed and
+/// after every iteration; the stop token is polled before every iteration.
+pub fn train_ppo(
+    job: &PpoJob,
+    stop: &StopToken,
+    mut progress: impl FnMut(&Ppo),
+) -> Result<PpoOutcome, PpoJobError> {
+    job.config.validate().map_err(PpoJobError::Config)?;
+    if job.rollouts == 0 {
+        return Err(PpoJobError::NoRollouts);
+    }
+    crate::io::check_parent_dir(&job.out)?;
+    let log_file = super::log_path(&job.out);
+    let ckpt_file = checkpoint_path(&job.out);
+    let task_json = serde_json::to_string(&job.task).context("serialising the task")?;
+    let mut run = if job.resume {
+        let c = read_checkpoint(
+            &ckpt_file,
+            job.target,
+            job.preset,
+            &job.config,
+            job.seed,
+            &task_json,
+        )
+        .map_err(PpoJobError::Resume)?;
+        Ppo::from_checkpoint(c).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt_file.display()))?
+    } else {
+        Ppo::new(job.config.clone(), job.seed).map_err(anyhow::Error::new)?
+    };
+    let env = BeddingEpisodes {
+        task: job.task.clone(),
+        spec: SceneSpec::new(job.target),
+        seed: job.seed,
+    };
+    let iterations = job.iterations();
+    progress(&run);
+    let save = |run: &Ppo| -> Result<()> {
+        let c = CheckpointFile {
+            target: job.target,
+            preset: job.preset,
+            task: task_json.clone(),
+            run: run.checkpoint()?,
+        };
+        crate::io::write_file(&ckpt_file, serde_json::to_string(&c)?.as_bytes())?;
+        crate::io::write_file(&log_file, log_csv(run.log()).as_bytes())
+    };
+    while run.iteration() < iterations {
+        if stop.is_requested() {
+            save(&run)?;
+            return Ok(PpoOutcome {
+                run,
+                end: PpoEnd::Stopped,
+                log_path: log_file,
+                checkpoint_path: ckpt_file,
+            });
+        }
+        run.iterate(&env).map_err(anyhow::Error::new)?;
+        progress(&run);
+        if job.checkpoint_every > 0 && run.iteration() % job.checkpoint_every == 0 {
+            save(&run)?;
+        }
+    }
+    save(&run)?;
+    let model = PpoModel::from_run(&run, job.target, Some(job.preset));
+    crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
+    Ok(PpoOutcome {
+        run,
+        end: PpoEnd::Finished,
+        log_path: log_file,
+        checkpoint_path: ckpt_file,
+    })
+}
+
+/// The per-iteration log as CSV.
+pub fn log_csv(log: &[IterationLog]) -> String {
+    let mut s = String::from(
+        "iteration,rollouts,mean_reward,mean_f1,policy_std,approx_kl,clip_fraction,value_loss,explained_variance,kl_coeff,loss\n",
+    );
+    for e in log {
+        let f1 = e.mean_f1.map(|f| format!("{f:e}")).unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "{},{},{:e},{f1},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            e.iteration,
+            e.rollouts,
+            e.mean_reward,
+            e.policy_std,
+            e.approx_kl,
+            e.clip_fraction,
+            e.value_loss,
+            e.explained_variance,
+            e.kl_coeff,
+            e.loss
+        );
+    }
+    s
+}
