@@ -217,8 +217,8 @@ pub enum ModelFile {
 /// Why a model file could not be loaded as the policy asked for (one line).
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
-    /// The file could not be read.
-    #[error("cannot read model {path}: {source}")]
+    /// The file could not be read (the I/O error is the `source`, which error chains print after this line).
+    #[error("cannot read model {path}")]
     Read {
         /// The path.
         path: String,
