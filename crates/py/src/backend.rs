@@ -9,9 +9,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use cli::config::Config;
-use viz::render::{PointState, RolloutPicture, render_rollout_png};
 use human::{PointClass, Target};
 use task::{Outcome, Rollout, Scene, TaskConfig};
+use viz::render::{PointState, RolloutPicture, render_rollout_png};
 
 /// The whole configuration of the program, as `bedding --config FILE` reads it.
 pub type Settings = Config;
@@ -192,9 +192,9 @@ pub fn picture_rgb(scene: &Scene, rollout: Option<&Rollout>) -> Result<(usize, u
 /// A trained policy file of either format: a supervised MLP (`bedding-mlp`) or a PPO actor (`bedding-ppo`).
 pub enum LoadedPolicy {
     /// A supervised MLP.
-    Mlp(Box<policy::model::Model>),
+    Mlp(Box<bedding::model::Model>),
     /// A PPO actor.
-    Ppo(Box<policy::ppo::PpoModel>),
+    Ppo(Box<bedding::ppo_model::PpoModel>),
 }
 
 /// Reads and checks a model file as `bedding act --model PATH [--target T]` does (same messages); with `target`,
@@ -203,8 +203,8 @@ pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
     let bytes =
         std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
     let wanted = target.map(parse_target).transpose()?;
-    if !policy::ppo::PpoModel::is_ppo_file(&bytes) {
-        let model = policy::model::Model::from_bytes(&bytes)
+    if !bedding::ppo_model::PpoModel::is_ppo_file(&bytes) {
+        let model = bedding::model::Model::from_bytes(&bytes)
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         if let Some(t) = wanted {
             model
@@ -213,7 +213,7 @@ pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
         }
         return Ok(LoadedPolicy::Mlp(Box::new(model)));
     }
-    let model = policy::ppo::PpoModel::from_bytes(&bytes)
+    let model = bedding::ppo_model::PpoModel::from_bytes(&bytes)
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     if let Some(t) = wanted
         && model.metadata().target != t
@@ -247,14 +247,21 @@ impl LoadedPolicy {
     /// The action for one observation (checked as `bedding act --obs` checks it): deterministic, or with
     /// `sample` a PPO draw from a ChaCha8 stream of `seed` (as `bedding --seed S act --sample`).
     pub fn act(&self, observation: &[f32], sample: bool, seed: u64) -> Result<task::Action> {
-        let observation = policy::model::check_observation(observation)
+        let observation = bedding::model::check_observation(observation)
             .map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
         match self {
             LoadedPolicy::Mlp(_) if sample => {
                 anyhow::bail!("--sample needs a PPO model (an MLP policy is deterministic)")
             }
             LoadedPolicy::Mlp(m) => Ok(m.act(&observation)?),
-            LoadedPolicy::Ppo(m) if sample => Ok(m.act_seeded(&observation, seed)?),
+            LoadedPolicy::Ppo(m) if sample => {
+                use bedding::policy::Policy as _;
+                let policy = bedding::policy::PpoPolicy {
+                    model: (**m).clone(),
+                    sample: true,
+                };
+                Ok(policy.act(&observation, seed)?)
+            }
             LoadedPolicy::Ppo(m) => Ok(m.act(&observation)?),
         }
     }

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use policy::data::{COLLECT_FORMAT, Header, RolloutRecord};
-use policy::evaluate::{Episode, EvalSummary};
+use bedding::dataset::{COLLECT_FORMAT, Header, RolloutRecord};
+use bedding::evaluate::{Episode, EvalSummary};
 use serde_json::json;
 use viz::plot::figures::{
     CollectPoint, Collection, Evaluation, collect_figure, eval_figure, parse_csv, training_figure,
@@ -126,7 +126,7 @@ pub fn evaluation(summary: &EvalSummary, episodes: &[Episode]) -> Evaluation {
 fn figure_for(kind: FileKind, file: &Path, name: &str, text: &str) -> Result<Figure> {
     match kind {
         FileKind::Collect => {
-            let (header, records) = crate::datafile::read_partial(file)?;
+            let (header, records) = bedding::dataset::read_partial(file)?;
             Ok(collect_figure(name, &collection(&header, &records)))
         }
         FileKind::TrainingLog => training_figure(name, &parse_csv(text)?),
@@ -158,7 +158,7 @@ pub fn plot_file(file: &Path, out: &Path) -> Result<(FileKind, (u32, u32))> {
     let figure =
         figure_for(kind, file, &name, &text).with_context(|| file.display().to_string())?;
     let png = render_png(&figure)?;
-    crate::io::write_atomic(out, &png)?;
+    bedding::io::write_file(out, &png)?;
     Ok((kind, figure.size_px()))
 }
 
@@ -171,7 +171,7 @@ pub fn run(args: &PlotArgs, json_output: bool) -> Result<ExitCode> {
     if out == args.file {
         anyhow::bail!("--out {} would overwrite the input", out.display());
     }
-    crate::io::check_parent_dir(&out)?;
+    bedding::io::check_parent_dir(&out)?;
     let (kind, (w, h)) = plot_file(&args.file, &out)?;
     if json_output {
         let v = json!({
@@ -221,11 +221,11 @@ mod tests {
         config.collect.reward_threshold = 80.0;
         let header = Header {
             format: COLLECT_FORMAT.into(),
-            format_version: policy::data::COLLECT_FORMAT_VERSION,
+            format_version: bedding::dataset::COLLECT_FORMAT_VERSION,
             bedding_version: String::new(),
             target: human::Target::LowerLegs,
             seed: 1,
-            limit: policy::collect::Limit::Poses(1),
+            limit: bedding::collect::Limit::Poses(1),
             shard: [0, 1],
             vary_blanket: false,
             vary_body: false,

@@ -309,11 +309,7 @@ pub fn training_figure(name: &str, table: &Table) -> Result<Figure> {
         });
     }
     if panels.len() > MAX_PANELS {
-        bail!(
-            "{} columns to plot, at most {}",
-            panels.len(),
-            MAX_PANELS
-        );
+        bail!("{} columns to plot, at most {}", panels.len(), MAX_PANELS);
     }
     Ok(Figure {
         title: format!("training log {name}: {} rows", table.rows.len()),

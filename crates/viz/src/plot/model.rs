@@ -150,4 +150,3 @@ pub(crate) const BACKGROUND: [u8; 3] = [255, 255, 255];
 pub(crate) const INK: [u8; 3] = [30, 30, 30];
 pub(crate) const GRID: [u8; 3] = [228, 228, 228];
 pub(crate) const FRAME: [u8; 3] = [120, 120, 120];
-
