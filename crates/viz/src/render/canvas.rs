@@ -14,9 +14,11 @@ pub(crate) type PxSegment = ((f32, f32), (f32, f32));
 /// An 8-bit sRGB colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Rgb(pub u8, pub u8, pub u8);
+/// Colour of all text (near black).
+pub(crate) const INK: Rgb = Rgb(0x22, 0x24, 0x28);
 
 impl Rgb {
-    /// The colour of a [`super::PointState`] legend entry.
+    /// The colour of a [`super::PointState`](super::picture::PointState) legend entry.
     pub fn from_array([r, g, b]: [u8; 3]) -> Rgb {
         Rgb(r, g, b)
     }

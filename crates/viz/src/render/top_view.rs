@@ -5,7 +5,7 @@ use glam::Vec3;
 use tiny_skia::{Pixmap, PixmapPaint, Transform};
 
 use super::canvas::{self, Rgb};
-use super::{BLANKET_OPACITY, PointState, RenderError, RolloutPicture};
+use super::picture::{BLANKET_OPACITY, PointState, RenderError, RolloutPicture};
 
 /// Floor around the bed.
 pub(crate) const FLOOR: Rgb = Rgb(0xE3, 0xE0, 0xD8);
