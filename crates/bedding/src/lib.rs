@@ -8,6 +8,8 @@
 //! - [`policy`]: the [`policy::Policy`] trait (MLP, PPO, random, oracle) and the one loader of model files.
 //! - [`train`]: the supervised training and the checkpointed PPO loop with its resume rule.
 //! - [`evaluate`]: seeded evaluation of a policy over fresh poses.
+//! - [`pipeline`]: the paper's whole reproduction (collect, train, PPO, evaluate, pictures) per target.
+//! - [`report`]: its reports, `RESULTS.md` and `results.json`.
 //! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices).
 //! - [`stop`]: the stop token long loops poll between their steps.
 //!
@@ -23,8 +25,10 @@ pub mod dataset;
 pub mod evaluate;
 pub mod io;
 pub mod model;
+pub mod pipeline;
 pub mod policy;
 pub mod ppo_model;
+pub mod report;
 pub mod stop;
 pub mod train;
 

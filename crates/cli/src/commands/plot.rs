@@ -6,15 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use bedding::dataset::{COLLECT_FORMAT, Header, RolloutRecord};
+use bedding::dataset::COLLECT_FORMAT;
 use bedding::evaluate::{Episode, EvalSummary};
+use bedding::pipeline::figures::{collection, evaluation};
 use serde_json::json;
-use viz::plot::figures::{
-    CollectPoint, Collection, Evaluation, collect_figure, eval_figure, parse_csv, training_figure,
-};
+use viz::plot::figures::{collect_figure, eval_figure, parse_csv, training_figure};
 use viz::plot::{Figure, render_png};
-
-use crate::config::Config;
 
 /// Flags of `bedding plot`.
 #[derive(Debug, clap::Args)]
@@ -77,49 +74,6 @@ pub fn detect(text: &str) -> Result<FileKind> {
     bail!(
         "not a collection (JSON Lines), a training log (CSV with a header) or an evaluation (JSON)"
     )
-}
-
-/// The reward threshold of a collection: its header's configuration's `collect.reward_threshold` (the default
-/// when the stored configuration does not parse).
-pub fn reward_threshold(header: &Header) -> f64 {
-    let config: Config = serde_json::from_value(header.config.clone()).unwrap_or_default();
-    f64::from(config.collect.reward_threshold)
-}
-
-/// A collection as the collection figure needs it.
-pub fn collection(header: &Header, records: &[RolloutRecord]) -> Collection {
-    Collection {
-        target: header.target.to_string(),
-        seed: header.seed,
-        reward_threshold: reward_threshold(header),
-        rollouts: records
-            .iter()
-            .map(|r| CollectPoint {
-                pose: r.pose,
-                evaluation: r.evaluation,
-                reward: r.reward.total,
-            })
-            .collect(),
-    }
-}
-
-/// An evaluation as the evaluation figure needs it.
-pub fn evaluation(summary: &EvalSummary, episodes: &[Episode]) -> Evaluation {
-    Evaluation {
-        policy: summary.policy.clone(),
-        target: summary.target.to_string(),
-        episodes: summary.episodes,
-        seed: summary.seed,
-        vary_blanket: summary.vary_blanket,
-        vary_body: summary.vary_body,
-        mean_f1: summary.mean_f1,
-        mean_reward: summary.mean_reward,
-        std_reward: summary.std_reward,
-        diverged: summary.diverged,
-        clipped: summary.clipped,
-        f1: episodes.iter().map(|e| f64::from(e.metrics.f1)).collect(),
-        rewards: episodes.iter().map(|e| f64::from(e.reward.total)).collect(),
-    }
 }
 
 /// The figure of `file` (whose content is `text`) of the given kind; `name` (the file name) goes into the title.
@@ -213,30 +167,5 @@ mod tests {
         assert!(detect("{\"other\":1}").is_err());
         assert!(detect("1,2,3\n").is_err());
         assert!(detect("").is_err());
-    }
-
-    #[test]
-    fn the_reward_threshold_comes_from_the_stored_configuration() {
-        let mut config = Config::default();
-        config.collect.reward_threshold = 80.0;
-        let header = Header {
-            format: COLLECT_FORMAT.into(),
-            format_version: bedding::dataset::COLLECT_FORMAT_VERSION,
-            bedding_version: String::new(),
-            target: human::Target::LowerLegs,
-            seed: 1,
-            limit: bedding::collect::Limit::Poses(1),
-            shard: [0, 1],
-            vary_blanket: false,
-            vary_body: false,
-            config_hash: String::new(),
-            config: serde_json::to_value(&config).unwrap(),
-        };
-        assert_eq!(reward_threshold(&header), 80.0);
-        let unreadable = Header {
-            config: serde_json::json!({"collect": "nonsense"}),
-            ..header
-        };
-        assert_eq!(reward_threshold(&unreadable), 95.0);
     }
 }

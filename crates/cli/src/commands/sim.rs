@@ -6,12 +6,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
-use human::PointClass;
 use serde_json::json;
 use task::{Action, Outcome, PoseMode, Rollout, Scene, SceneSpec, rollout};
 
 use bedding::config::Config;
-use viz::render::{PointState, RolloutPicture, render_rollout_png};
+use bedding::pipeline::figures::rollout_picture_png as picture;
 
 /// Pose choice for `sim`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -312,78 +311,4 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         rollout_ms
     );
     s
-}
-
-fn point_state(class: PointClass, covered: bool) -> PointState {
-    match (class, covered) {
-        (PointClass::Head, false) => PointState::Head,
-        (PointClass::Head, true) => PointState::HeadCovered,
-        (PointClass::Target, false) => PointState::TargetUncovered,
-        (PointClass::Target, true) => PointState::TargetCovered,
-        (PointClass::NonTarget, false) => PointState::NonTargetUncovered,
-        (PointClass::NonTarget, true) => PointState::NonTargetCovered,
-    }
-}
-
-/// Renders the before/after picture of a rollout.
-pub fn picture(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
-    let before: Vec<[f32; 3]> = scene.cloth.positions.iter().map(|p| p.to_array()).collect();
-    let after: Vec<[f32; 3]> = r.cloth.positions.iter().map(|p| p.to_array()).collect();
-    let capsules: Vec<([f32; 3], [f32; 3], f32)> = scene
-        .body
-        .capsules()
-        .iter()
-        .map(|(_, c)| (c.segment.a.to_array(), c.segment.b.to_array(), c.radius))
-        .collect();
-    let points: Vec<[f32; 3]> = scene
-        .points
-        .positions
-        .iter()
-        .map(|p| p.to_array())
-        .collect();
-    let states_before: Vec<PointState> = scene
-        .classes
-        .iter()
-        .zip(&scene.covered)
-        .map(|(&c, &v)| point_state(c, v))
-        .collect();
-    let states_after: Vec<PointState> = scene
-        .classes
-        .iter()
-        .zip(&r.covered)
-        .map(|(&c, &v)| point_state(c, v))
-        .collect();
-    let bed = &scene.config.bed;
-    let picture = RolloutPicture {
-        bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
-        mattress_top_z_m: bed.top_z_m,
-        triangles: scene.mesh.triangles(),
-        blanket_before: &before,
-        blanket_after: &after,
-        body_capsules: &capsules,
-        points: &points,
-        states_before: &states_before,
-        states_after: &states_after,
-        grasp_m: r.grasped_vertex_m,
-        release_m: r.release_m,
-        title: format!(
-            "target: {}   seed {}   action {}",
-            scene.spec.target, scene.seed, r.action
-        ),
-        caption: format!(
-            "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
-            r.reward.total,
-            r.reward.uncover_target,
-            r.reward.uncover_nontarget,
-            r.reward.cover_head,
-            r.reward.distance,
-            r.metrics.f1,
-            if matches!(r.outcome, Outcome::Completed) {
-                ""
-            } else {
-                "   DIVERGED"
-            }
-        ),
-    };
-    render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))
 }

@@ -1,0 +1,131 @@
+//! The paper's whole pipeline for each of its targets (reference.md §14.1): collect CMA-ES rollouts, train the
+//! supervised policy, train the PPO policy of each preset (`paper`, `tuned`), evaluate every policy (original
+//! conditions, varied blanket, varied body) beside the random floor and the CMA-ES oracle ceiling, and write
+//! `DIR/RESULTS.md` with our table beside the paper's (its CMA-ES-data and PPO columns), the budget, the wall time
+//! of every stage, the exact command, a typical rollout picture per target and the plots.
+//!
+//! Every stage goes through the same library call as its own subcommand (so its files equal what
+//! `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and an interrupted collection or PPO
+//! run resumes from its file or checkpoint when the same job is run again; a finished PPO checkpoint of the same
+//! budget is reused, and so is an evaluation report whose inputs are unchanged); evaluation calls
+//! [`crate::evaluate::evaluate`] and writes the report `bedding eval --json` would print (PPO with its
+//! deterministic mean action). The policies and the random and oracle bounds use the same seeded evaluation
+//! poses, so they are paired; the oracle (CMA-ES per pose, up to its rollout budget per episode) is costly and
+//! has its own episode count.
+//!
+//! Layout of DIR: `RESULTS.md`, `results.json`, `summary.png`, and per target `<target>/collect.jsonl`,
+//! `model.safetensors`, `model.train.csv`, `eval-<condition>.json`, per PPO preset `ppo-<preset>.safetensors`,
+//! `ppo-<preset>.train.csv`, `ppo-<preset>.ckpt.json`, `eval-ppo-<preset>-<condition>.json`, then
+//! `rollout.png` and the plots `*.png`.
+//!
+//! The caller owns printing: [`reproduce`] reports each stage as a [`PipelineEvent`] and returns the results.
+
+pub mod budget;
+pub mod eval;
+pub mod events;
+pub mod figures;
+pub mod paper;
+pub mod results;
+pub mod targets;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use human::Target;
+
+use crate::config::Config;
+use crate::pipeline::budget::Budget;
+use crate::pipeline::events::PipelineEvent;
+use crate::pipeline::figures::{summary_figure, write_figure};
+use crate::pipeline::results::TargetResult;
+use crate::pipeline::targets::{Stopped, run_target};
+use crate::report::json::results_json;
+use crate::report::markdown::results_markdown;
+use crate::stop::StopToken;
+
+/// One reproduction run.
+#[derive(Clone, Debug)]
+pub struct ReproduceJob {
+    /// The task configuration and seed (its target is replaced by each of `targets`).
+    pub config: Config,
+    /// The targets, in order.
+    pub targets: Vec<Target>,
+    /// The counts.
+    pub budget: Budget,
+    /// The output directory (created if missing).
+    pub out: PathBuf,
+    /// The command line that regenerates this run, quoted in the reports.
+    pub command: String,
+}
+
+/// How a reproduction run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ReproduceEnd {
+    /// Every target is done; the reports are written.
+    Finished {
+        /// Per target, in order.
+        results: Vec<TargetResult>,
+        /// The run's wall time, seconds.
+        wall_s: f64,
+        /// The Markdown report written.
+        results_md: PathBuf,
+    },
+    /// The stop token was raised during `target`'s collection or PPO training; running the same job again
+    /// resumes it (the reports hold the targets finished before it).
+    Stopped {
+        /// The target that was stopped.
+        target: Target,
+    },
+}
+
+/// Runs the pipeline of every target of `job` into `job.out`, reporting each stage to `progress`; after every
+/// target `RESULTS.md`, `summary.png` and `results.json` are rewritten, so a long run shows its progress.
+pub fn reproduce(
+    job: &ReproduceJob,
+    stop: &StopToken,
+    mut progress: impl FnMut(PipelineEvent),
+) -> Result<ReproduceEnd> {
+    job.config.validate()?;
+    job.config.collect.validate()?;
+    std::fs::create_dir_all(&job.out)
+        .with_context(|| format!("cannot create {}", job.out.display()))?;
+    let (config, budget, command) = (&job.config, &job.budget, job.command.as_str());
+    let t0 = Instant::now();
+    let mut results = Vec::new();
+    for (i, &target) in job.targets.iter().enumerate() {
+        progress(PipelineEvent::TargetStarted {
+            index: i + 1,
+            count: job.targets.len(),
+            target,
+        });
+        let dir = job.out.join(target.to_string());
+        match run_target(config, target, budget, &dir, stop, &mut progress)? {
+            Ok(r) => results.push(r),
+            Err(Stopped) => return Ok(ReproduceEnd::Stopped { target }),
+        }
+        let total_s = t0.elapsed().as_secs_f64();
+        let md = results_markdown(&results, budget, command, config, total_s);
+        crate::io::write_file(&job.out.join("RESULTS.md"), md.as_bytes())?;
+        write_figure(
+            &job.out.join("summary.png"),
+            &summary_figure(&results, budget),
+        )?;
+        let v = results_json(
+            command,
+            budget,
+            &results,
+            total_s,
+            i + 1 == job.targets.len(),
+        );
+        crate::io::write_file(
+            &job.out.join("results.json"),
+            serde_json::to_string_pretty(&v)?.as_bytes(),
+        )?;
+    }
+    Ok(ReproduceEnd::Finished {
+        results,
+        wall_s: t0.elapsed().as_secs_f64(),
+        results_md: job.out.join("RESULTS.md"),
+    })
+}

@@ -1,0 +1,24 @@
+//! `results.json`: the command, the budget and every target's measurements, as one JSON document.
+
+use serde_json::json;
+
+use crate::pipeline::budget::Budget;
+use crate::pipeline::results::TargetResult;
+
+/// The `results.json` document of a run so far: `complete` once every target is done; `wall_s` the run's wall
+/// time so far, seconds.
+pub fn results_json(
+    command: &str,
+    budget: &Budget,
+    results: &[TargetResult],
+    wall_s: f64,
+    complete: bool,
+) -> serde_json::Value {
+    json!({
+        "command": command,
+        "budget": budget,
+        "targets": results,
+        "wall_s": wall_s,
+        "complete": complete,
+    })
+}
