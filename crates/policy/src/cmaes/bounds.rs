@@ -14,7 +14,7 @@
 //! `tell` (pycma's `sent_solutions` archive). The inverse below is the branch of T⁻¹ onto
 //! [lb − a_l, ub + a_u], used for x0 and for candidates the caller made up.
 
-use super::BoxBounds;
+use super::config::BoxBounds;
 
 /// The lin-quad transformation of one box, coordinate by coordinate.
 #[derive(Clone, Debug, PartialEq)]

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::CmaesError;
+use super::error::CmaesError;
 
 /// Which strategy-parameter formulas to use (optimizers.md §1.2 and §1.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -3,7 +3,10 @@
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
-use super::{BoxBounds, Cmaes, CmaesConfig, CmaesError, StopReason};
+use super::config::{BoxBounds, CmaesConfig};
+use super::error::CmaesError;
+use super::strategy::Cmaes;
+use super::termination::StopReason;
 
 /// Restart policy of [`minimize_with_restarts`]: each restart multiplies the population.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
