@@ -12,6 +12,7 @@
 #![forbid(unsafe_code)]
 
 pub mod cmaes;
+mod dense;
 pub mod mlp;
 pub mod ppo;
 pub mod random;

@@ -16,6 +16,8 @@ use candle_core::{DType, Device, Tensor, Var};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
+use crate::dense::Dense;
+
 /// Width of the input (the 12-number pose observation).
 pub const INPUT_DIM: usize = crate::OBSERVATION_DIM;
 /// Width of the output (the normalised action gx, gy, rx, ry).
@@ -134,18 +136,17 @@ pub struct LayerParameters {
     pub bias: Vec<f32>,
 }
 
-/// One dense layer.
+/// One dense layer and the activation after it.
 #[derive(Clone, Debug)]
-struct Dense {
-    weight: Var,
-    bias: Var,
+struct Layer {
+    dense: Dense,
     activation: Activation,
 }
 
 /// The policy network: three dense layers on the CPU in f32, plus the input transform.
 #[derive(Clone, Debug)]
 pub struct Mlp {
-    layers: Vec<Dense>,
+    layers: Vec<Layer>,
     input: InputNormalisation,
 }
 
@@ -197,9 +198,8 @@ impl Mlp {
                     &Device::Cpu,
                 )?)?;
                 let bias = Var::from_tensor(&Tensor::from_slice(&p.bias, fan_out, &Device::Cpu)?)?;
-                Ok(Dense {
-                    weight,
-                    bias,
+                Ok(Layer {
+                    dense: Dense { weight, bias },
                     activation: ACTIVATIONS[k],
                 })
             })
@@ -216,8 +216,8 @@ impl Mlp {
             .iter()
             .map(|d| {
                 Ok(LayerParameters {
-                    weight: d.weight.as_tensor().flatten_all()?.to_vec1::<f32>()?,
-                    bias: d.bias.to_vec1::<f32>()?,
+                    weight: d.dense.weight.as_tensor().flatten_all()?.to_vec1::<f32>()?,
+                    bias: d.dense.bias.to_vec1::<f32>()?,
                 })
             })
             .collect()
@@ -227,7 +227,7 @@ impl Mlp {
     pub fn vars(&self) -> Vec<Var> {
         self.layers
             .iter()
-            .flat_map(|d| [d.weight.clone(), d.bias.clone()])
+            .flat_map(|d| [d.dense.weight.clone(), d.dense.bias.clone()])
             .collect()
     }
 
@@ -241,9 +241,7 @@ impl Mlp {
         let mut h = x.clone();
         for d in &self.layers {
             // Dense layer: h Wᵀ + b (PyTorch nn.Linear).
-            h = h
-                .matmul(&d.weight.as_tensor().t()?)?
-                .broadcast_add(d.bias.as_tensor())?;
+            h = d.dense.forward(&h)?;
             h = match d.activation {
                 Activation::Relu => h.relu()?,
                 Activation::Tanh => h.tanh()?,

@@ -9,20 +9,7 @@ use rand_distr::StandardNormal;
 
 use super::config::{ACT_DIM, HIDDEN, LogStd, OBS_DIM, PpoError, Squash};
 use super::gaussian::Gaussian;
-
-/// One dense layer, `y = x Wᵀ + b` with `W` `[out, in]` (PyTorch convention).
-#[derive(Clone, Debug)]
-pub(super) struct Dense {
-    pub(super) weight: Var,
-    pub(super) bias: Var,
-}
-
-impl Dense {
-    pub(super) fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        x.matmul(&self.weight.as_tensor().t()?)?
-            .broadcast_add(self.bias.as_tensor())
-    }
-}
+use crate::dense::Dense;
 
 /// RLlib's `normc_initializer(std)`: `W ~ N(0, 1)`, then each output unit's incoming weights scaled to norm `std`;
 /// zero biases. Returns `[out, in]` row-major.
