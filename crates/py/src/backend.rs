@@ -1,14 +1,12 @@
-//! Every use of the `cli` crate by the Python package, in one place: the configuration (defaults, TOML file,
-//! validation, the task part), the target parser's message, the before/after picture, and the model loader
-//! (`bedding act`'s dispatch over `policy`'s two model formats).
-//!
-//! The command line's product logic is moving to a library crate; when it has, only this file changes (the rest of
-//! the package sees [`Settings`], [`parse_target`], [`task_config`], [`picture_rgb`] and [`LoadedPolicy`]).
+//! The Python package's glue over the `bedding` library: the configuration ([`bedding::config::Config`]: defaults,
+//! TOML file, validation, the task part), the target parser with the command line's message, the before/after
+//! picture, and the model loader ([`bedding::policy::load_policy`] with `bedding act`'s messages).
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use cli::config::Config;
+use bedding::config::Config;
+use bedding::policy::{LoadError, LoadOptions, ModelFile, Policy, PpoPolicy};
 use human::{PointClass, Target};
 use task::{Outcome, Rollout, Scene, TaskConfig};
 use viz::render::{PointState, RolloutPicture, render_rollout_png};
@@ -81,7 +79,8 @@ pub fn task_config(settings: &Settings) -> TaskConfig {
     settings.task()
 }
 
-/// Parses a target name, alias or code 0-15 with the command line's message (`--target: ...`).
+/// Parses a target name, alias or code 0-15 with the command line's message (`--target: ...`), as the command
+/// line's `parse_target` does.
 pub fn parse_target(text: &str) -> Result<Target> {
     text.parse::<Target>()
         .map_err(|e| anyhow::anyhow!("--target: {e}"))
@@ -189,58 +188,76 @@ pub fn picture_rgb(scene: &Scene, rollout: Option<&Rollout>) -> Result<(usize, u
     Ok((height, width, rgb))
 }
 
-/// A trained policy file of either format: a supervised MLP (`bedding-mlp`) or a PPO actor (`bedding-ppo`).
-pub enum LoadedPolicy {
-    /// A supervised MLP.
-    Mlp(Box<bedding::model::Model>),
-    /// A PPO actor.
-    Ppo(Box<bedding::ppo_model::PpoModel>),
+/// The one-line message of a model that cannot be loaded as asked, naming the flag (as `bedding act` words it).
+fn load_error(e: LoadError) -> anyhow::Error {
+    match e {
+        LoadError::WrongTarget { .. } => anyhow::anyhow!("{e} (--target)"),
+        LoadError::SampleNeedsPpo => {
+            anyhow::anyhow!("--sample needs a PPO model (an MLP policy is deterministic)")
+        }
+        other => anyhow::Error::new(other),
+    }
+}
+
+/// Loads a model file as a policy as `bedding act --model PATH [--target T] [--sample]` does (same messages).
+pub fn load_model_policy(
+    path: &Path,
+    target: Option<&str>,
+    sample: bool,
+) -> Result<Box<dyn Policy>> {
+    let target = target.map(parse_target).transpose()?;
+    bedding::policy::load_policy(path, LoadOptions { target, sample }).map_err(load_error)
+}
+
+/// A policy the Python object can own (a Python class must be `Send`; [`Policy`] only asks for `Sync`).
+type OwnedPolicy = Box<dyn Policy + Send + Sync>;
+
+/// A trained policy file of either format, checked by [`bedding::policy::load_policy`]: the deterministic policy,
+/// and for a PPO model the sampling one too.
+pub struct LoadedPolicy {
+    deterministic: OwnedPolicy,
+    sampling: Option<OwnedPolicy>,
 }
 
 /// Reads and checks a model file as `bedding act --model PATH [--target T]` does (same messages); with `target`,
 /// refuses a model of another target.
 pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
-    let bytes =
-        std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
-    let wanted = target.map(parse_target).transpose()?;
-    if !bedding::ppo_model::PpoModel::is_ppo_file(&bytes) {
-        let model = bedding::model::Model::from_bytes(&bytes)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        if let Some(t) = wanted {
-            model
-                .check_target(t)
-                .map_err(|e| anyhow::anyhow!("{}: {e} (--target)", path.display()))?;
-        }
-        return Ok(LoadedPolicy::Mlp(Box::new(model)));
-    }
-    let model = bedding::ppo_model::PpoModel::from_bytes(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    if let Some(t) = wanted
-        && model.metadata().target != t
-    {
-        anyhow::bail!(
-            "{}: the model is for target {}, not {t} (--target)",
-            path.display(),
-            model.metadata().target
-        );
-    }
-    Ok(LoadedPolicy::Ppo(Box::new(model)))
+    // The library's loader checks the file and the target (and words the errors); the owned copy below is the same
+    // file, read again, as a value a Python object can hold.
+    load_model_policy(path, target, false)?;
+    let file = ModelFile::read(path).map_err(load_error)?;
+    Ok(match file {
+        ModelFile::Mlp(model) => LoadedPolicy {
+            deterministic: Box::new(model),
+            sampling: None,
+        },
+        ModelFile::Ppo(model) => LoadedPolicy {
+            deterministic: Box::new(PpoPolicy {
+                model: model.clone(),
+                sample: false,
+            }),
+            sampling: Some(Box::new(PpoPolicy {
+                model,
+                sample: true,
+            })),
+        },
+    })
 }
 
 impl LoadedPolicy {
     /// The target the model was trained for.
     pub fn target(&self) -> Target {
-        match self {
-            LoadedPolicy::Mlp(m) => m.metadata().target,
-            LoadedPolicy::Ppo(m) => m.metadata().target,
-        }
+        self.deterministic
+            .target()
+            .expect("a model file names its target")
     }
 
     /// "mlp" or "ppo".
     pub fn kind(&self) -> &'static str {
-        match self {
-            LoadedPolicy::Mlp(_) => "mlp",
-            LoadedPolicy::Ppo(_) => "ppo",
+        if self.sampling.is_some() {
+            "ppo"
+        } else {
+            "mlp"
         }
     }
 
@@ -249,20 +266,13 @@ impl LoadedPolicy {
     pub fn act(&self, observation: &[f32], sample: bool, seed: u64) -> Result<task::Action> {
         let observation = bedding::model::check_observation(observation)
             .map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
-        match self {
-            LoadedPolicy::Mlp(_) if sample => {
-                anyhow::bail!("--sample needs a PPO model (an MLP policy is deterministic)")
+        let policy = match (&self.sampling, sample) {
+            (_, false) => &self.deterministic,
+            (Some(sampling), true) => sampling,
+            (None, true) => {
+                return Err(load_error(LoadError::SampleNeedsPpo));
             }
-            LoadedPolicy::Mlp(m) => Ok(m.act(&observation)?),
-            LoadedPolicy::Ppo(m) if sample => {
-                use bedding::policy::Policy as _;
-                let policy = bedding::policy::PpoPolicy {
-                    model: (**m).clone(),
-                    sample: true,
-                };
-                Ok(policy.act(&observation, seed)?)
-            }
-            LoadedPolicy::Ppo(m) => Ok(m.act(&observation)?),
-        }
+        };
+        Ok(policy.act(&observation, seed)?)
     }
 }

@@ -14,12 +14,14 @@
 
 #![forbid(unsafe_code)]
 
+pub mod arrays;
 pub mod backend;
 pub mod config;
 pub mod errors;
 pub mod parallel;
 pub mod rollout;
 pub mod scene;
+pub mod scene_value;
 pub mod trained_policy;
 
 use pyo3::prelude::*;

@@ -8,9 +8,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use task::{Action, Counts, Outcome, Phase, Rollout, Scene};
 
+use crate::arrays::{array_n3, picture_array};
 use crate::errors::value_error;
 use crate::parallel::{PyThreadPool, map_interruptible};
-use crate::scene::{PyScene, array_n3, picture_array};
+use crate::scene_value::PyScene;
 
 /// Parses one action with the command line's message (`--action: ...`).
 pub fn parse_action(action: &Bound<'_, PyAny>) -> PyResult<Action> {

@@ -10,11 +10,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use task::{PoseMode, Scene, SceneSpec};
 
+use crate::arrays::{array_n3, picture_array};
 use crate::backend;
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py, value_error};
 use crate::parallel::{PyThreadPool, map_interruptible};
 use crate::rollout::{PyRollout, counts_dict, parse_action, parse_actions, rollout_many};
+pub use crate::scene_value::PyScene;
 
 /// Class codes of `Scene.point_classes`: 0 target, 1 non-target, 2 head.
 pub fn class_code(class: PointClass) -> u8 {
@@ -23,14 +25,6 @@ pub fn class_code(class: PointClass) -> u8 {
         PointClass::NonTarget => 1,
         PointClass::Head => 2,
     }
-}
-
-/// A settled scene (immutable; every rollout starts from it).
-#[pyclass(frozen, module = "bedding._native", name = "Scene")]
-#[derive(Clone)]
-pub struct PyScene {
-    /// The scene, shared with its rollouts.
-    pub scene: Arc<Scene>,
 }
 
 /// Parses `"random"` / `"nominal"`.
@@ -91,28 +85,6 @@ pub fn build_many(
 
 fn points_xyz(positions: &[cloth::Vec3]) -> Vec<f32> {
     positions.iter().flat_map(|p| p.to_array()).collect()
-}
-
-/// An `n x 3` float32 array from row-major data.
-pub fn array_n3<'py>(py: Python<'py>, flat: Vec<f32>) -> Bound<'py, PyArray2<f32>> {
-    let n = flat.len() / 3;
-    Array2::from_shape_vec((n, 3), flat)
-        .expect("three numbers per row")
-        .into_pyarray(py)
-}
-
-/// The picture as an `H x W x 3` uint8 array.
-pub fn picture_array<'py>(
-    py: Python<'py>,
-    scene: &Scene,
-    rollout: Option<&task::Rollout>,
-) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let (h, w, rgb) = py
-        .detach(|| catch(|| backend::picture_rgb(scene, rollout)))?
-        .map_err(to_py)?;
-    Ok(numpy::ndarray::Array3::from_shape_vec((h, w, 3), rgb)
-        .expect("three bytes per pixel")
-        .into_pyarray(py))
 }
 
 #[pymethods]
