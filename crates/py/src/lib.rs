@@ -7,7 +7,10 @@
 //! - [`trained_policy`]: `Policy`, a trained model file and its actions (`load_policy`);
 //! - [`errors`]: bad input as `ValueError` / `OSError` with the command line's one-line message, panics as
 //!   `RuntimeError`;
-//! - [`backend`]: every use of the `cli` crate.
+//! - [`collect`], [`train`], [`evaluate`]: `bedding collect`, `bedding train` and `bedding eval` as functions (the
+//!   same files and reports), with a `progress` callback and Ctrl-C through [`progress`];
+//! - [`arrays`]: simulator values as numpy arrays; [`scene_value`]: the `Scene` class's value;
+//! - [`backend`]: the glue over the `bedding` library (configuration, target parser, picture, model loader).
 //!
 //! Heavy calls release the GIL (`Python::detach`). The Gymnasium environments are Python code over this module
 //! (`python/bedding`).
@@ -16,12 +19,16 @@
 
 pub mod arrays;
 pub mod backend;
+pub mod collect;
 pub mod config;
 pub mod errors;
+pub mod evaluate;
 pub mod parallel;
+pub mod progress;
 pub mod rollout;
 pub mod scene;
 pub mod scene_value;
+pub mod train;
 pub mod trained_policy;
 
 use pyo3::prelude::*;
@@ -55,6 +62,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<trained_policy::PyPolicy>()?;
     m.add_function(wrap_pyfunction!(trained_policy::load_policy, m)?)?;
     m.add_function(wrap_pyfunction!(scene::build_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(collect::collect, m)?)?;
+    m.add_function(wrap_pyfunction!(train::train, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(target_names, m)?)?;
     m.add_function(wrap_pyfunction!(target_name, m)?)?;

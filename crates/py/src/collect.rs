@@ -1,0 +1,166 @@
+//! `bedding._native.collect`: the paper's CMA-ES data collection into a resumable JSON Lines file, as
+//! `bedding collect` runs it (same plan, same file bytes, same messages), through [`bedding::collect`].
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use bedding::collect::{CollectEnd, CollectJob, CollectProgress, Limit, Shard, collect_to_file};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::backend;
+use crate::config::PyConfig;
+use crate::errors::{catch, to_py};
+use crate::progress::Reporter;
+
+/// Parses `K/N` with 0 <= K < N (the message of `bedding collect --shard`).
+fn parse_shard(text: &str) -> anyhow::Result<Shard> {
+    let parse = || -> Option<Shard> {
+        let (k, n) = text.split_once('/')?;
+        Some(Shard {
+            index: k.trim().parse().ok()?,
+            count: n.trim().parse().ok()?,
+        })
+    };
+    match parse() {
+        Some(s) if s.count >= 1 && s.index < s.count => Ok(s),
+        _ => bail!("--shard: expected K/N with 0 <= K < N, got {text:?}"),
+    }
+}
+
+/// The flags of `bedding collect`, as the Python call passes them.
+struct CollectFlags {
+    target: Option<String>,
+    rollouts: Option<u64>,
+    poses: Option<u64>,
+    out: Option<PathBuf>,
+    resume: bool,
+    vary_blanket: bool,
+    vary_body: bool,
+    shard: Option<String>,
+}
+
+/// The job of the flags over `config`, as `bedding collect` builds it (same defaults and messages).
+fn job(mut config: bedding::config::Config, flags: CollectFlags) -> anyhow::Result<CollectJob> {
+    if let Some(t) = &flags.target {
+        config.target = backend::parse_target(t)?;
+    }
+    let shard = match &flags.shard {
+        Some(s) => parse_shard(s)?,
+        None => Shard::WHOLE,
+    };
+    let limit = match (flags.poses, flags.rollouts) {
+        (Some(_), Some(_)) => {
+            bail!("the argument '--rollouts <ROLLOUTS>' cannot be used with '--poses <POSES>'")
+        }
+        (Some(p), _) => Limit::Poses(p),
+        (None, Some(b)) => Limit::Rollouts(b),
+        (None, None) if shard.count > 1 => {
+            bail!("--shard needs --poses P: a rollout budget cannot be split exactly")
+        }
+        (None, None) => Limit::Rollouts(5000),
+    };
+    let out = flags
+        .out
+        .unwrap_or_else(|| CollectJob::default_out(&config, shard));
+    Ok(CollectJob {
+        config,
+        limit,
+        shard,
+        vary_blanket: flags.vary_blanket,
+        vary_body: flags.vary_body,
+        out,
+        resume: flags.resume,
+    })
+}
+
+/// Collects into a JSON Lines file exactly as `bedding [--seed SEED] collect ...` does (the same bytes for the
+/// same arguments) and returns the summary of `bedding --json collect` without its timing fields.
+///
+/// `progress(dict)` is called once the file is open (`{"event": "opened", "stored_rollouts", "warnings"}`) and
+/// after every written generation (`{"event": "generation", "pose", "pose_seed", "generations", "best_reward",
+/// "rollouts_done", "poses_begun"}`). Ctrl-C (or an exception raised by `progress`) stops the collection after the
+/// generation in progress is written, then raises: the file holds whole generations and `resume=True` continues it.
+#[pyfunction]
+#[pyo3(signature = (*, target=None, rollouts=None, poses=None, out=None, resume=false, vary_blanket=false,
+    vary_body=false, shard=None, seed=None, config=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn collect<'py>(
+    py: Python<'py>,
+    target: Option<&Bound<'_, PyAny>>,
+    rollouts: Option<u64>,
+    poses: Option<u64>,
+    out: Option<PathBuf>,
+    resume: bool,
+    vary_blanket: bool,
+    vary_body: bool,
+    shard: Option<String>,
+    seed: Option<u64>,
+    config: Option<PyRef<'_, PyConfig>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut settings = config.map_or_else(bedding::config::Config::default, |c| c.settings.clone());
+    if let Some(s) = seed {
+        settings.seed = s;
+    }
+    let target = target.map(|t| t.str().map(|s| s.to_string())).transpose()?;
+    let flags = CollectFlags {
+        target,
+        rollouts,
+        poses,
+        out,
+        resume,
+        vary_blanket,
+        vary_body,
+        shard,
+    };
+    let job = job(settings, flags).map_err(to_py)?;
+    let reporter = Reporter::new(progress);
+    let end = py.detach(|| {
+        catch(|| {
+            collect_to_file(&job, reporter.stop(), |p| match p {
+                CollectProgress::Opened {
+                    stored_rollouts,
+                    warnings,
+                } => reporter.report(|d| {
+                    d.set_item("event", "opened")?;
+                    d.set_item("stored_rollouts", stored_rollouts)?;
+                    d.set_item("warnings", warnings.to_vec())
+                }),
+                CollectProgress::Generation(g) => reporter.report(|d| {
+                    d.set_item("event", "generation")?;
+                    d.set_item("pose", g.pose.pose)?;
+                    d.set_item("pose_seed", g.pose.pose_seed)?;
+                    d.set_item("generations", g.pose.generations)?;
+                    d.set_item("best_reward", g.pose.best_reward)?;
+                    d.set_item("rollouts_done", g.rollouts_done)?;
+                    d.set_item("poses_begun", g.poses_begun)
+                }),
+            })
+        })
+    })?;
+    reporter.finish(py)?;
+    let summary = match end.map_err(to_py)? {
+        CollectEnd::Finished(s) => s,
+        CollectEnd::Stopped { stored_rollouts } => {
+            // Only the reporter stops the loop, and it has raised above; kept for completeness.
+            return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(format!(
+                "{} holds {stored_rollouts} rollouts in whole generations; call again with resume=True to continue",
+                job.out.display()
+            )));
+        }
+    };
+    let config = &job.config;
+    let d = PyDict::new(py);
+    d.set_item("out", job.out.display().to_string())?;
+    d.set_item("target", config.target.name())?;
+    d.set_item("seed", config.seed)?;
+    d.set_item("shard", vec![job.shard.index, job.shard.count])?;
+    d.set_item("poses", summary.poses.len())?;
+    d.set_item("solved_fraction", summary.solved_fraction())?;
+    d.set_item("reward_threshold", config.collect.reward_threshold)?;
+    d.set_item("median_best_reward", summary.median_best_reward())?;
+    d.set_item("rollouts", summary.rollouts)?;
+    d.set_item("rollouts_simulated", summary.rollouts_simulated)?;
+    Ok(d)
+}
