@@ -9,7 +9,10 @@ body points left uncovered are scored. This package offers
 - the lower-level API: :class:`Config`, :class:`Scene` (built from a seed exactly as ``bedding sim --seed S``),
   :meth:`Scene.rollout` / :meth:`Scene.rollout_batch`, :class:`Rollout`, :func:`build_scenes`,
   :func:`rollout_pairs` and :class:`ThreadPool`;
-- :func:`load_policy`: a model file of ``bedding train`` and its actions (``bedding act``).
+- :func:`load_policy`: a model file of ``bedding train`` and its actions (``bedding act``);
+- :func:`collect`, :func:`train`, :func:`evaluate`: ``bedding collect``, ``bedding train`` and ``bedding eval`` as
+  functions (the same files and reports), with a ``progress`` callback; Ctrl-C stops them cleanly and raises
+  :class:`KeyboardInterrupt` (a collection stays resumable with ``resume=True``).
 
 Bad input raises :class:`ValueError` (or :class:`OSError` for a file) with the command line's one-line message.
 """
@@ -27,11 +30,14 @@ from bedding._native import (
     ThreadPool,
     __version__,
     build_scenes,
+    collect,
+    evaluate,
     load_policy,
     observation_names,
     rollout_pairs,
     target_name,
     target_names,
+    train,
 )
 from bedding.config import make_config
 
@@ -48,12 +54,15 @@ __all__ = [
     "ThreadPool",
     "__version__",
     "build_scenes",
+    "collect",
+    "evaluate",
     "load_policy",
     "make_config",
     "observation_names",
     "rollout_pairs",
     "target_name",
     "target_names",
+    "train",
 ]
 
 

@@ -1,5 +1,6 @@
 """Type stubs of the native core ``bedding._native`` (PyO3)."""
 
+from collections.abc import Callable
 from os import PathLike
 from typing import Any, final
 
@@ -170,3 +171,56 @@ class Policy:
 
 def load_policy(path: str | PathLike[str], *, target: str | None = None) -> Policy:
     """Reads a model file (OSError if unreadable, ValueError if invalid or of another target)."""
+
+def collect(
+    *,
+    target: str | int | None = None,
+    rollouts: int | None = None,
+    poses: int | None = None,
+    out: str | PathLike[str] | None = None,
+    resume: bool = False,
+    vary_blanket: bool = False,
+    vary_body: bool = False,
+    shard: str | None = None,
+    seed: int | None = None,
+    config: Config | None = None,
+    progress: Callable[[dict[str, Any]], object] | None = None,
+) -> dict[str, Any]:
+    """``bedding collect``: the CMA-ES collection into a resumable JSON Lines file (the CLI's bytes); returns the
+    summary of ``bedding --json collect`` without timing. ``rollouts`` defaults to 5000 (or ``poses`` instead);
+    ``shard`` is ``"K/N"``. Ctrl-C stops after a whole generation and raises KeyboardInterrupt."""
+
+def train(
+    data: str | PathLike[str],
+    *,
+    out: str | PathLike[str] | None = None,
+    epochs: int = 100,
+    batch_size: int = 8,
+    learning_rate: float = 1e-3,
+    min_reward: float = 90.0,
+    best_per_pose: bool = False,
+    standardise: bool = False,
+    holdout: float = 0.1,
+    seed: int | None = None,
+    config: Config | None = None,
+    progress: Callable[[dict[str, Any]], object] | None = None,
+) -> dict[str, Any]:
+    """``bedding train --algo mlp``: the supervised policy (the CLI's model and log bytes); returns the report of
+    ``bedding --json train`` without timing. ``progress`` sees every epoch; Ctrl-C stops, writes nothing, raises."""
+
+def evaluate(
+    model: str | PathLike[str] | None = None,
+    *,
+    episodes: int = 100,
+    vary_blanket: bool = False,
+    vary_body: bool = False,
+    policy: str = "model",
+    target: str | int | None = None,
+    oracle_rollouts: int = 300,
+    sample: bool = False,
+    seed: int | None = None,
+    config: Config | None = None,
+    progress: Callable[[dict[str, Any]], object] | None = None,
+) -> dict[str, Any]:
+    """``bedding eval``: the report of ``bedding --json eval`` without timing; ``policy`` is "model", "random" or
+    "oracle". ``progress`` sees every episode as it finishes."""
