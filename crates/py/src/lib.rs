@@ -7,7 +7,7 @@
 //! - [`trained_policy`]: `Policy`, a trained model file and its actions (`load_policy`);
 //! - [`errors`]: bad input as `ValueError` / `OSError` with the command line's one-line message, panics as
 //!   `RuntimeError`;
-//! - [`collect`], [`train`], [`evaluate`]: `bedding collect`, `bedding train` and `bedding eval` as functions (the
+//! - [`collect`], [`train`], [`train_ppo`], [`evaluate`]: `bedding collect`, `bedding train [--algo ppo]` and `bedding eval` as functions (the
 //!   same files and reports), with a `progress` callback and Ctrl-C through [`progress`];
 //! - [`arrays`]: simulator values as numpy arrays; [`scene_value`]: the `Scene` class's value;
 //! - [`backend`]: the glue over the `bedding` library (configuration, target parser, picture, model loader).
@@ -29,6 +29,7 @@ pub mod rollout;
 pub mod scene;
 pub mod scene_value;
 pub mod train;
+pub mod train_ppo;
 pub mod trained_policy;
 
 use pyo3::prelude::*;
@@ -64,6 +65,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::build_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(collect::collect, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
+    m.add_function(wrap_pyfunction!(train_ppo::train_ppo, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(target_names, m)?)?;

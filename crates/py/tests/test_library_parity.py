@@ -137,3 +137,39 @@ def test_a_bad_train_setting_names_the_flag(bedding_bin: Path, collections):
     with pytest.raises(ValueError) as caught:
         bedding.train(collections[0], holdout=1.5)
     assert str(caught.value) == message
+
+
+PPO_FLAGS = {"target": "legs", "rollouts": 16, "batch_rollouts": 8, "ppo_epochs": 2}
+PPO_ARGS = ["--target", "legs", "--rollouts", "16", "--batch-rollouts", "8", "--ppo-epochs", "2"]
+
+
+def _ppo_files(model: Path) -> list[bytes]:
+    return [
+        model.read_bytes(),
+        model.with_suffix(".train.csv").read_bytes(),
+        model.with_suffix(".ckpt.json").read_bytes(),
+    ]
+
+
+def test_train_ppo_writes_the_files_of_the_cli(bedding_bin: Path, tmp_path: Path):
+    a, b = tmp_path / "cli.safetensors", tmp_path / "py.safetensors"
+    done = run_cli(bedding_bin, "train", "--algo", "ppo", *PPO_ARGS, "--out", str(a))
+    assert done.returncode == 0, done.stderr
+    report = bedding.train_ppo(out=b, **PPO_FLAGS)
+    assert report["iterations"] == 2
+    assert _ppo_files(a) == _ppo_files(b)
+
+
+def test_an_interrupted_ppo_run_resumes_to_the_files_of_an_uninterrupted_one(tmp_path: Path):
+    a, b = tmp_path / "whole.safetensors", tmp_path / "stopped.safetensors"
+    bedding.train_ppo(out=a, **PPO_FLAGS)
+
+    def interrupt(event: dict) -> None:
+        if event["iteration"] == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bedding.train_ppo(out=b, progress=interrupt, **PPO_FLAGS)
+    assert not b.exists()
+    bedding.train_ppo(out=b, resume=True, **PPO_FLAGS)
+    assert _ppo_files(a) == _ppo_files(b)

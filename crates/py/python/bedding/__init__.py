@@ -10,9 +10,10 @@ body points left uncovered are scored. This package offers
   :meth:`Scene.rollout` / :meth:`Scene.rollout_batch`, :class:`Rollout`, :func:`build_scenes`,
   :func:`rollout_pairs` and :class:`ThreadPool`;
 - :func:`load_policy`: a model file of ``bedding train`` and its actions (``bedding act``);
-- :func:`collect`, :func:`train`, :func:`evaluate`: ``bedding collect``, ``bedding train`` and ``bedding eval`` as
-  functions (the same files and reports), with a ``progress`` callback; Ctrl-C stops them cleanly and raises
-  :class:`KeyboardInterrupt` (a collection stays resumable with ``resume=True``).
+- :func:`collect`, :func:`train`, :func:`train_ppo`, :func:`evaluate`: ``bedding collect``, ``bedding train``
+  (``--algo mlp`` / ``ppo``) and ``bedding eval`` as functions (the same files and reports), with a ``progress``
+  callback; Ctrl-C stops them cleanly and raises :class:`KeyboardInterrupt` (a collection or a PPO run stays
+  resumable with ``resume=True``).
 
 Bad input raises :class:`ValueError` (or :class:`OSError` for a file) with the command line's one-line message.
 """
@@ -38,6 +39,7 @@ from bedding._native import (
     target_name,
     target_names,
     train,
+    train_ppo,
 )
 from bedding.config import make_config
 
@@ -63,6 +65,7 @@ __all__ = [
     "target_name",
     "target_names",
     "train",
+    "train_ppo",
 ]
 
 

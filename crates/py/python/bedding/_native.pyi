@@ -208,6 +208,24 @@ def train(
     """``bedding train --algo mlp``: the supervised policy (the CLI's model and log bytes); returns the report of
     ``bedding --json train`` without timing. ``progress`` sees every epoch; Ctrl-C stops, writes nothing, raises."""
 
+def train_ppo(
+    *,
+    target: str | int | None = None,
+    rollouts: int = 5000,
+    out: str | PathLike[str] | None = None,
+    preset: str = "tuned",
+    batch_rollouts: int | None = None,
+    ppo_epochs: int | None = None,
+    checkpoint_every: int = 10,
+    resume: bool = False,
+    seed: int | None = None,
+    config: Config | None = None,
+    progress: Callable[[dict[str, Any]], object] | None = None,
+) -> dict[str, Any]:
+    """``bedding train --algo ppo``: PPO on fresh poses (the CLI's model, log and checkpoint bytes); returns the
+    report of ``bedding --json train --algo ppo`` without timing. Ctrl-C stops before the next iteration, writes a
+    checkpoint that ``resume=True`` continues, and raises KeyboardInterrupt."""
+
 def evaluate(
     model: str | PathLike[str] | None = None,
     *,
