@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use bedding::train::ppo::{PpoEnd, PpoJob, PpoJobError, train_ppo as run_ppo};
 use policy::ppo::{PpoConfig, Preset};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use crate::backend;
 use crate::config::PyConfig;
