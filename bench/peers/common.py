@@ -27,7 +27,7 @@ def load_scene(directory):
 
 
 def covered(points, vertices, radius_m):
-    """Per point, whether some vertex lies strictly within radius_m in x-y (task::coverage, reference.md 7.1)."""
+    """Per point, whether some vertex lies strictly within radius_m in x-y (task::coverage, docs/REFERENCE.md 7.1)."""
     covered = np.zeros(len(points), dtype=bool)
     r2 = radius_m * radius_m
     v = vertices[:, :2]
@@ -39,7 +39,7 @@ def covered(points, vertices, radius_m):
 
 
 def counts(classes, covered_initial, covered_final, prune=True):
-    """task::reward::count: the scored point sets and what the action changed (reference.md 7.2)."""
+    """task::reward::count: the scored point sets and what the action changed (docs/REFERENCE.md 7.2)."""
     c = {
         k: 0
         for k in (

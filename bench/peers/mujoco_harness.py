@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""MuJoCo peer: the exported bedding scene with the blanket as a MuJoCo flex shell (physics.md 2.7).
+"""MuJoCo peer: the exported bedding scene with the blanket as a MuJoCo flex shell (docs/SOLVER.md 2.7).
 
 Usage: mujoco_harness.py SCENE_DIR [--actions 0,1] [--drop-steps 100 | --settle-to-rest] [--timestep-s 0.002]
                          [--selfcollide none|auto] [--json]
@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 
 import common  # noqa: E402
 
-# Time stepping. The schedule is defined per 10 ms control step (reference.md 1.1); MuJoCo steps 2 ms, i.e. 5 steps
+# Time stepping. The schedule is defined per 10 ms control step (docs/REFERENCE.md 1.1); MuJoCo steps 2 ms, i.e. 5 steps
 # per control step. Integrator "discrete" (added in 3.13): constraints, damping and the flex shell's bending stiffness
 # are integrated implicitly in one solve; since 3.13 MuJoCo refuses flex elasticity under implicit/implicitfast
 # ("flex elasticity is no longer integrated implicitly under integrator='implicit' and 'implicitfast': set

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""PyBullet peer: the exported bedding scene with the reference's soft-body blanket (reference.md 1.1, 5.2, 6).
+"""PyBullet peer: the exported bedding scene with the reference's soft-body blanket (docs/REFERENCE.md 1.1, 5.2, 6).
 
 Usage: pybullet_harness.py SCENE_DIR [--actions 0,1] [--drop-steps 100] [--json]
 
@@ -25,7 +25,7 @@ import pybullet as p  # noqa: E402
 
 import common  # noqa: E402
 
-# reference.md 5.2: one loadSoftBody call, every value explicit.
+# docs/REFERENCE.md 5.2: one loadSoftBody call, every value explicit.
 SOFT_BODY = dict(
     mass=0.15,
     useNeoHookean=0,
@@ -40,7 +40,7 @@ SOFT_BODY = dict(
     collisionMargin=0.006,
     frictionCoeff=0.5,
 )
-SUBSTEPS = 4  # reference.md 1.1
+SUBSTEPS = 4  # docs/REFERENCE.md 1.1
 SOLVER_ITERATIONS = 4
 
 

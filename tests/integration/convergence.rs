@@ -1,4 +1,4 @@
-//! Task-level convergence (physics.md section 6 item 9): over 40 fixed random actions, the covered-point counts of
+//! Task-level convergence (docs/SOLVER.md section 6 item 9): over 40 fixed random actions, the covered-point counts of
 //! rollouts at N and at 2N substeps (`physics.substeps`, from the same dropped blanket) differ by no more than the
 //! chaos floor: the same comparison at N substeps between the exact start and a start whose every vertex was moved
 //! 1 mm in a random direction before the drop. The drop itself runs at `physics.drop_substeps` (12) in all three,

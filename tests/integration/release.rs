@@ -81,7 +81,7 @@ fn a_held_vertex_carried_into_the_body_is_set_on_its_surface_at_the_release() {
         );
         assert_eq!(outcome, Outcome::Completed, "pose seed {seed}");
         // Far below the 50 m/s divergence limit: the stretched cloth around the grasp recoils at a few m/s (the
-        // reference's released bundle moved at 2-5 m/s, reference.md Appendix A.2); measured 4.6-6.8 m/s.
+        // reference's released bundle moved at 2-5 m/s, docs/REFERENCE.md Appendix A.2); measured 4.6-6.8 m/s.
         assert!(
             speed < 10.0,
             "pose seed {seed}: {speed} m/s after the release"

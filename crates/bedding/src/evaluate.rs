@@ -1,4 +1,5 @@
-//! Seeded evaluation of a policy over fresh poses (reference.md §12), with the paper's metrics (reference.md §7.4).
+//! Seeded evaluation of a policy over fresh poses (docs/REFERENCE.md §12), with the paper's metrics (docs/REFERENCE.md
+//! §7.4).
 //!
 //! Episode k uses the scene seed [`eval_pose_seed`]`(seed, k)`: the collection's [`pose_seed`] of a salted master
 //! seed, so evaluation poses never coincide with the poses a model was trained on (the reference's evaluation
@@ -29,7 +30,7 @@ pub fn eval_pose_seed(seed: u64, k: u64) -> u64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EvalConfig {
-    /// Episodes (poses), one rollout each for a model or the random policy (default: 100, reference.md §12).
+    /// Episodes (poses), one rollout each for a model or the random policy (default: 100, docs/REFERENCE.md §12).
     pub episodes: u32,
     /// Randomise the blanket's drop pose (default: false).
     pub vary_blanket: bool,

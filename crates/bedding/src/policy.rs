@@ -3,10 +3,10 @@
 //! - [`Model`] (a supervised MLP file, `bedding-mlp`): its deterministic action;
 //! - [`PpoPolicy`] (a PPO actor file, `bedding-ppo`): its squashed mean action, or with `sample` a draw from
 //!   ChaCha8 stream [`STREAM_PPO_SAMPLE`] of the episode's seed, as the reference's RLlib `compute_action`
-//!   (reference.md §12);
+//!   (docs/REFERENCE.md §12);
 //! - [`RandomPolicy`]: a uniform action in [-1, 1]^4 from stream [`STREAM_RANDOM_POLICY`] of the episode's seed,
 //!   the floor;
-//! - [`Oracle`]: a fresh CMA-ES on the pose at the collection's budget ([`PoseRun`], reference.md §9), reporting
+//! - [`Oracle`]: a fresh CMA-ES on the pose at the collection's budget ([`PoseRun`], docs/REFERENCE.md §9), reporting
 //!   the best rollout it found, the ceiling for a policy that sees only the observation.
 //!
 //! [`load_policy`] reads a model file of either format ([`ModelFile::read`], the one model-file codec

@@ -1,5 +1,5 @@
 //! The kinematic gripper: a sphere that collides with the cloth and carries grasped vertices rigidly
-//! (physics.md 3.5).
+//! (docs/SOLVER.md 3.5).
 
 use glam::Vec3;
 
@@ -83,7 +83,7 @@ impl Gripper {
     }
 
     /// The `k` vertices of `state` nearest to `point` in x-y (ties broken by the lower index, so the choice is
-    /// deterministic), in order of increasing distance (physics.md 3.5: the reference grasps the 4 nearest).
+    /// deterministic), in order of increasing distance (docs/SOLVER.md 3.5: the reference grasps the 4 nearest).
     pub fn nearest_vertices_xy(state: &ClothState, point: Vec3, k: usize) -> Vec<u32> {
         let mut order: Vec<(f32, u32)> = state
             .positions

@@ -1,8 +1,8 @@
 //! Static topology of the blanket: a regular grid of vertices, its triangles and its distance constraints
-//! (physics.md 3.1).
+//! (docs/SOLVER.md 3.1).
 //!
 //! Vertex `(i, j)` has index `j * n_x + i`; `i` runs along x (width), `j` along y (length). Constraints are stored
-//! contiguously in the fixed Gauss-Seidel order of physics.md 3.1: structural x-edges with even `i`, with odd `i`,
+//! contiguously in the fixed Gauss-Seidel order of docs/SOLVER.md 3.1: structural x-edges with even `i`, with odd `i`,
 //! structural y-edges with even `j`, with odd `j` (each of these four lists is internally independent), then both
 //! shear diagonals of every cell, then skip-one bending distance constraints along x and along y.
 
@@ -33,8 +33,8 @@ pub struct GridSpec {
 
 impl Default for GridSpec {
     fn default() -> Self {
-        // 40 x 53 over the reference blanket's true size (reference.md 5.1): 3.22 x 3.30 cm cells, whose centres are
-        // 2.31 cm from the nearest vertex, so a flat sheet has no hole at the 2.8 cm coverage radius.
+        // 40 x 53 over the reference blanket's true size (docs/REFERENCE.md 5.1): 3.22 x 3.30 cm cells, whose centres
+        // are 2.31 cm from the nearest vertex, so a flat sheet has no hole at the 2.8 cm coverage radius.
         GridSpec {
             n_x: 40,
             n_y: 53,
@@ -125,7 +125,7 @@ pub enum MeshError {
     Params(#[from] ParamsError),
 }
 
-/// One XPBD distance constraint C = |x_i - x_j| - rest (physics.md 3.1).
+/// One XPBD distance constraint C = |x_i - x_j| - rest (docs/SOLVER.md 3.1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct DistanceConstraint {
     pub(crate) i: u32,
@@ -179,7 +179,7 @@ pub struct ClothMesh {
 
 impl ClothMesh {
     /// Builds the grid mesh of `spec`; the vertex mass is lumped equally, m = rho * width * length / n
-    /// (physics.md 3.1).
+    /// (docs/SOLVER.md 3.1).
     pub fn grid(spec: &GridSpec, params: &ClothParams) -> Result<ClothMesh, MeshError> {
         spec.validate()?;
         params.validate()?;

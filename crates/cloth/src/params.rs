@@ -1,4 +1,4 @@
-//! Material and solver parameters of the blanket (physics.md section 0 and 3.3, "stiff" preset).
+//! Material and solver parameters of the blanket (docs/SOLVER.md section 0 and 3.3, "stiff" preset).
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -34,9 +34,9 @@ pub struct ClothParams {
 impl Default for ClothParams {
     fn default() -> Self {
         ClothParams {
-            // Hospital fleece blankets are ~300 g/m^2 (physics.md 3.3).
+            // Hospital fleece blankets are ~300 g/m^2 (docs/SOLVER.md 3.3).
             area_density_kg_m2: 0.3,
-            // Chosen by the task-level convergence test (docs/PHYSICS.md): physics.md's "stiff" preset (0.01, 0.01,
+            // Chosen by the task-level convergence test (docs/PHYSICS.md): docs/SOLVER.md's "stiff" preset (0.01, 0.01,
             // 1e-4) is solver-limited at 6 substeps (its bending constraints are stiffer than one Gauss-Seidel pass
             // can enforce, so the material changes with the substep count: covered counts at 6 and 12 substeps
             // differed by 2.5x the chaos floor), while an all-soft sheet (alpha = 1) springs back like rubber after
@@ -44,7 +44,7 @@ impl Default for ClothParams {
             stretch_compliance_m_per_n: 0.05,
             shear_compliance_m_per_n: 0.05,
             bend_compliance_m_per_n: 0.01,
-            // ~ normal-direction air drag of a 0.3 kg/m^2 sheet at 0.5 m/s; settles the drop (physics.md 0).
+            // ~ normal-direction air drag of a 0.3 kg/m^2 sheet at 0.5 m/s; settles the drop (docs/SOLVER.md 0).
             damping_per_s: 1.0,
             // The paper's frictionCoeff.
             friction: 0.5,

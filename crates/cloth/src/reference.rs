@@ -19,7 +19,7 @@ use crate::solver::StepStats;
 use crate::state::ClothState;
 
 /// The original scalar solver: array-of-structs positions, the explicit constraint list of [`ClothMesh`] in its
-/// sequential Gauss-Seidel order (physics.md 3.1), one vertex at a time through the colliders.
+/// sequential Gauss-Seidel order (docs/SOLVER.md 3.1), one vertex at a time through the colliders.
 #[derive(Clone, Debug, Default)]
 pub struct ReferenceSolver {
     inv_mass: Vec<f32>,
@@ -130,7 +130,7 @@ impl ReferenceSolver {
         let x_prev = &mut self.x_prev[..];
         let inv_mass = &self.inv_mass[..];
 
-        // 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (physics.md 3.8).
+        // 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (docs/SOLVER.md 3.8).
         let damp = (1.0 - params.damping_per_s * h).max(0.0);
         let g_h = params.gravity_m_s2 * h;
         for i in 0..x.len() {

@@ -1,5 +1,5 @@
 //! Constraint-level physics: the XPBD oscillator, the static sag of a hanging chain, and the strain of a hanging
-//! sheet versus the substep count (physics.md section 6, items 1 and 2).
+//! sheet versus the substep count (docs/SOLVER.md section 6, items 1 and 2).
 
 use cloth::{ClothMesh, ClothParams, ClothState, CollisionWorld, GridSpec, Gripper, Solver, Vec3};
 

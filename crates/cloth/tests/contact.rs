@@ -1,4 +1,4 @@
-//! Contact physics: Coulomb friction on an incline (physics.md section 6, item 4), and a sheet dropped on a capsule
+//! Contact physics: Coulomb friction on an incline (docs/SOLVER.md section 6, item 4), and a sheet dropped on a capsule
 //! lying on a box that settles without penetrating anything (item 3, drape test of item 7).
 
 use cloth::reference::ReferenceSolver;

@@ -1,4 +1,4 @@
-//! Energy bookkeeping (physics.md section 6, item 12): free fall must not gain energy; a damped swinging sheet must
+//! Energy bookkeeping (docs/SOLVER.md section 6, item 12): free fall must not gain energy; a damped swinging sheet must
 //! lose it monotonically.
 
 use cloth::{ClothMesh, ClothParams, ClothState, CollisionWorld, GridSpec, Gripper, Solver, Vec3};

@@ -1,4 +1,4 @@
-//! Kinematic grasp (physics.md 3.5): attached vertices follow the gripper exactly; released vertices move freely;
+//! Kinematic grasp (docs/SOLVER.md 3.5): attached vertices follow the gripper exactly; released vertices move freely;
 //! the sphere pushes free vertices out.
 
 use cloth::{

@@ -1,7 +1,7 @@
 //! The settled body: a kinematic settle of the posed capsule skeleton onto the mattress.
 //!
-//! DESIGN.md section 3 allows a kinematic settle instead of the reference's rigid-body drop
-//! (reference.md 2.5 steps 5-7). The reasoning: in the reference every joint motor is off while
+//! docs/REFERENCE.md section 2.5 allows a kinematic settle instead of the reference's rigid-body drop
+//! (docs/REFERENCE.md 2.5 steps 5-7). The reasoning: in the reference every joint motor is off while
 //! the body falls under gravity, so angles that lift a segment (flexion, rolling the torso,
 //! twisting a bent limb) collapse until the segment lies on the mattress, while angles about the
 //! vertical (abduction, side bending) feel no gravity torque and are kept by friction.
@@ -188,7 +188,7 @@ impl Body {
         self.joints[j as usize]
     }
 
-    /// The body points (reference.md section 3), computed from the settled part frames.
+    /// The body points (docs/REFERENCE.md section 3), computed from the settled part frames.
     pub fn points(&self) -> BodyPoints {
         crate::points::generate(&self.point_frames, &self.shape)
     }
@@ -661,7 +661,7 @@ fn settle(shape: &BodyShape, pose: &Pose, cfg: &PoseConfig) -> Body {
     joints[Joint::Head as usize] = head_joint;
     joints[Joint::Pelvis as usize] = at_z(ctx.pelvis, caps.hips.a.z);
 
-    // Point frames, in Part::POINT_PARTS order (reference.md 3.1, adapted; see points.rs).
+    // Point frames, in Part::POINT_PARTS order (docs/REFERENCE.md 3.1, adapted; see points.rs).
     let limb = |c: &Cap, length: f32| PointFrame::limb_tube(c.a, c.b, length, c.r);
     let torso_tube = |c: &Cap, centre: Vec2, lateral: Vec2, length: f32| {
         let axis = lateral.extend(0.0);
@@ -686,7 +686,7 @@ fn settle(shape: &BodyShape, pose: &Pose, cfg: &PoseConfig) -> Body {
         radius_m: l.foot.r,
     };
     let head_axis = torso.head_direction.extend(0.0);
-    // reference.md 3.1: the head's ring angle 0 is its link's local +y, i.e. straight down when
+    // docs/REFERENCE.md 3.1: the head's ring angle 0 is its link's local +y, i.e. straight down when
     // supine; head_z turns it about the head axis.
     let (sin_turn, cos_turn) = q[ji::HEAD_Z].sin_cos();
     let head_zero = -Vec3::Z * cos_turn + head_axis.cross(-Vec3::Z) * sin_turn;
@@ -766,7 +766,7 @@ mod tests {
 
     #[test]
     fn nominal_pose_reproduces_the_reference_layout() {
-        // reference.md 2.5, end: the nominal settled layout (good to a few cm).
+        // docs/REFERENCE.md 2.5, end: the nominal settled layout (good to a few cm).
         let b = nominal_body();
         assert_xy_near(&b, Joint::Pelvis, 0.0, -0.2, 1e-6);
         for (sign, knee, ankle, shoulder, elbow, wrist) in [
@@ -829,7 +829,7 @@ mod tests {
 
     #[test]
     fn nominal_yaws_match_the_reference() {
-        // reference.md 8: right shin +2.967, left shin -2.967, right forearm +2.793, left -2.793.
+        // docs/REFERENCE.md 8: right shin +2.967, left shin -2.967, right forearm +2.793, left -2.793.
         let b = nominal_body();
         let yaw = |a: Joint, c: Joint| limb_yaw_rad(b.joint(a), b.joint(c));
         assert!((yaw(Joint::RightKnee, Joint::RightAnkle) - 2.967).abs() < 0.03);

@@ -91,7 +91,7 @@ pub(crate) fn segment_distance(p1: Vec3, q1: Vec3, p2: Vec3, q2: Vec3) -> f32 {
     ((p1 + d1 * s) - (p2 + d2 * t)).length() as f32
 }
 
-/// Observation yaw of a limb segment (reference.md section 8): the bed-plane heading of the
+/// Observation yaw of a limb segment (docs/REFERENCE.md section 8): the bed-plane heading of the
 /// direction `from -> to` (knee to ankle, elbow to wrist) plus 90 degrees, wrapped to
 /// `(-pi, pi]`. Equals PyBullet's link yaw `atan2(R[1][0], R[0][0])` for these supine links.
 /// A limb pointing straight toward +y gives exactly `pi`.

@@ -1,7 +1,7 @@
 //! The capsule body of bedding: a supine 50th-percentile female lying on the mattress, made of
 //! capsules, with the reference's body points and targets.
 //!
-//! This crate owns the human side of the task (reference.md sections 2-4 and 8): the 20
+//! This crate owns the human side of the task (docs/REFERENCE.md sections 2-4 and 8): the 20
 //! [`Part`]s (16 carry points, hips, shoulders and neck only collide), the 47 revolute
 //! [`JOINTS`] with the nominal and random [`Pose`], a kinematic settle ([`Body::settle`]) that
 //! lays the posed skeleton onto the mattress, the [`BodyShape`] used for the vary-body

@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 /// One rigid part of the capsule body.
 ///
 /// The first 16 variants carry body points and are listed in the reference's part order
-/// (reference.md section 4): right hand, right forearm, right upper arm, right foot, right shin,
+/// (docs/REFERENCE.md section 4): right hand, right forearm, right upper arm, right foot, right shin,
 /// right thigh, the same six on the left, waist, chest, upper chest, head. The last four
-/// (hips, shoulders, neck) only collide (reference.md section 3.1: "no points on the
+/// (hips, shoulders, neck) only collide (docs/REFERENCE.md section 3.1: "no points on the
 /// pelvis/hips, pecs/shoulder capsules or neck").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -84,7 +84,7 @@ impl Part {
         Part::Neck,
     ];
 
-    /// The 16 parts that carry body points, in the reference's part order (reference.md section 4).
+    /// The 16 parts that carry body points, in the reference's part order (docs/REFERENCE.md section 4).
     pub const POINT_PARTS: [Part; 16] = [
         Part::RightHand,
         Part::RightForearm,

@@ -1,4 +1,4 @@
-//! Body points: the coverage probes on the settled body (reference.md sections 3.1-3.3).
+//! Body points: the coverage probes on the settled body (docs/REFERENCE.md sections 3.1-3.3).
 //!
 //! # Generation rule
 //!
@@ -24,7 +24,7 @@
 //!     coaxial with the collision capsule, `u` = up; the rings are in the plane across the body.
 //!     This drops the reference's hand-tuned world offsets (x -0.15, y -0.03..-0.06,
 //!     z 0..0.025 m) and Euler corrections, including the chest's 22.5 deg in-plane twist
-//!     (reference.md 13 item 12): they were tuned to put the points of its particular link
+//!     (docs/REFERENCE.md 13 item 12): they were tuned to put the points of its particular link
 //!     frames back onto its torso, which ours need not, and the twist is almost certainly a bug.
 //!     Because the tube (0.8 L) is longer than the collision cylinder (L - 2r), its outer rings
 //!     lie beyond the capsule's caps, off its surface (as in the reference); every torso point is
@@ -34,7 +34,7 @@
 //!   `r (ring cos, h, ring sin)`, with local x = the person's left of the hand axis, local y =
 //!   down, local z = back toward the wrist (the reference hand link's axes when supine).
 //!
-//! # Varied shapes (reference.md 3.3, commit d425b3c)
+//! # Varied shapes (docs/REFERENCE.md 3.3, commit d425b3c)
 //!
 //! For any shape other than the default one, each tube keeps the default body's ring count and
 //! points per ring (so the total stays 1775), spread evenly over the new length (`k L / (n + 1)`)
@@ -113,7 +113,7 @@ pub fn point_tube_size(part: Part, d: &Dimensions) -> Option<(f32, f32)> {
         RightFoot | LeftFoot => (d.foot_length_m, d.foot_radius_m),
         RightShin | LeftShin => (d.shin_length_m, d.shin_radius_m),
         RightThigh | LeftThigh => (d.thigh_length_m, d.thigh_radius_m),
-        // Torso point tubes are 0.8 x the part length (reference.md 3.1 table).
+        // Torso point tubes are 0.8 x the part length (docs/REFERENCE.md 3.1 table).
         Waist => (0.8 * d.waist_length_m, d.waist_radius_m),
         Chest => (0.8 * d.chest_length_m, d.chest_radius_m),
         UpperChest => (0.8 * d.upper_chest_length_m, d.upper_chest_radius_m),
@@ -130,7 +130,7 @@ pub fn three_cm_grid(length_m: f32, radius_m: f32) -> PointGrid {
     }
 }
 
-/// The default body's grid for a tube part (the counts every shape keeps, reference.md 3.3).
+/// The default body's grid for a tube part (the counts every shape keeps, docs/REFERENCE.md 3.3).
 pub fn default_grid(part: Part) -> Option<PointGrid> {
     point_tube_size(part, &Dimensions::default_body()).map(|(l, r)| three_cm_grid(l, r))
 }
@@ -194,7 +194,7 @@ pub(crate) fn generate(frames: &[PointFrame], shape: &BodyShape) -> BodyPoints {
                 let (lx, ly, lz) = (-side, -up, -axis);
                 let golden = PI * (3.0 - 5f32.sqrt());
                 for i in 0..HAND_POINTS {
-                    // reference.md 3.1: h = 1 - 2 i / 19, ring radius sqrt(1 - h^2), angle i pi (3 - sqrt 5).
+                    // docs/REFERENCE.md 3.1: h = 1 - 2 i / 19, ring radius sqrt(1 - h^2), angle i pi (3 - sqrt 5).
                     let h = 1.0 - 2.0 * i as f32 / (HAND_POINTS - 1) as f32;
                     let ring = (1.0 - h * h).max(0.0).sqrt();
                     let (s, c) = (i as f32 * golden).sin_cos();

@@ -1,9 +1,9 @@
 //! The 47 revolute joints of the reference body, the nominal pose and the random pose.
 //!
-//! The joint table is reference.md section 2.2 (names, axes, limits in degrees, parents in
+//! The joint table is docs/REFERENCE.md section 2.2 (names, axes, limits in degrees, parents in
 //! PyBullet's depth-first link order). Axes are in the *body* frame of the standing model:
 //! body x = the person's left, body y = backward, body z = up. Lying supine in the bed frame
-//! (reference.md section 1.3) body x maps to bed -x, body y to bed -z and body z to bed -y, so
+//! (docs/REFERENCE.md section 1.3) body x maps to bed -x, body y to bed -z and body z to bed -y, so
 //!
 //! * a [`JointAxis::BodyY`] rotation turns its subtree **in the bed plane** (about the vertical);
 //!   a positive angle turns it clockwise seen from above (bed heading decreases by the angle),
@@ -15,7 +15,7 @@
 //! What each angle does to the settled layout is given per joint by
 //! [`RevoluteJoint::effect`]; see [`crate::body`] for the settle itself.
 //!
-//! The random pose (reference.md section 2.5 step 4): every one of the 47 angles gets an
+//! The random pose (docs/REFERENCE.md section 2.5 step 4): every one of the 47 angles gets an
 //! independent `U(-noise, +noise)` rad offset from the nominal pose, drawn in joint-index order,
 //! then is clamped to the joint's limits, so knees and elbows (which start at a limit) only flex
 //! by `0..noise`.
@@ -60,7 +60,7 @@ pub enum LayoutEffect {
     Flattened,
 }
 
-/// One revolute joint of the reference body (reference.md section 2.2).
+/// One revolute joint of the reference body (docs/REFERENCE.md section 2.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RevoluteJoint {
     /// The reference's joint name, e.g. `"right_shoulder_x"` (note: the `*_shoulder_x` joints turn
@@ -116,7 +116,7 @@ const fn joint(
 use JointAxis::{BodyX as X, BodyY as Y, BodyZ as Z};
 use LayoutEffect::{Flattened as Flat, HeadTurn, InPlane as Plane};
 
-/// The 47 joints in the reference's (depth-first) index order, reference.md section 2.2.
+/// The 47 joints in the reference's (depth-first) index order, docs/REFERENCE.md section 2.2.
 pub const JOINTS: [RevoluteJoint; N_JOINTS] = [
     joint("waist_x", None, X, -30.0, 75.0, Flat),
     joint("waist_y", Some(0), Y, -30.0, 30.0, Plane),
@@ -212,7 +212,7 @@ pub fn joint_index_of(name: &str) -> Option<usize> {
     JOINTS.iter().position(|j| j.name == name)
 }
 
-/// How the initial pose is made and where the body lies (reference.md section 2.5).
+/// How the initial pose is made and where the body lies (docs/REFERENCE.md section 2.5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoseConfig {
@@ -234,16 +234,16 @@ pub struct PoseConfig {
 impl Default for PoseConfig {
     fn default() -> PoseConfig {
         PoseConfig {
-            // reference.md 2.5 step 4: U(-0.2, +0.2) rad on all 47 joints.
+            // docs/REFERENCE.md 2.5 step 4: U(-0.2, +0.2) rad on all 47 joints.
             joint_noise_rad: 0.2,
-            // reference.md 2.5 step 2.
+            // docs/REFERENCE.md 2.5 step 2.
             shoulder_abduction_deg: 20.0,
             hip_abduction_deg: 10.0,
-            // Mattress top surface, reference.md 1.2.
+            // Mattress top surface, docs/REFERENCE.md 1.2.
             mattress_top_z_m: 0.58,
-            // Pelvis base position, reference.md 2.5 step 3.
+            // Pelvis base position, docs/REFERENCE.md 2.5 step 3.
             pelvis_xy_m: [0.0, -0.2],
-            // Mattress box x in [-0.44, 0.44], y in [-1.05, 1.05], reference.md 1.2.
+            // Mattress box x in [-0.44, 0.44], y in [-1.05, 1.05], docs/REFERENCE.md 1.2.
             mattress_half_extents_xy_m: [0.44, 1.05],
         }
     }
@@ -299,7 +299,7 @@ pub struct Pose {
 impl Pose {
     /// The nominal pose: all joints at 0 except shoulder abduction (idx 12 `+a`, idx 22 `-a`) and
     /// hip abduction (idx 34 `+h`, idx 41 `-h`), each clamped to its limits
-    /// (reference.md 2.5 step 2).
+    /// (docs/REFERENCE.md 2.5 step 2).
     pub fn nominal(cfg: &PoseConfig) -> Pose {
         let mut angles = [0.0; N_JOINTS];
         let a = cfg.shoulder_abduction_deg.to_radians();
@@ -318,7 +318,7 @@ impl Pose {
 
     /// The random pose: the nominal pose plus an independent `U(-noise, +noise)` offset on every
     /// joint (drawn in joint-index order, exactly one `f32` draw per joint whatever the noise),
-    /// each result clamped to the joint's limits (reference.md 2.5 step 4).
+    /// each result clamped to the joint's limits (docs/REFERENCE.md 2.5 step 4).
     pub fn sample(cfg: &PoseConfig, rng: &mut impl rand::Rng) -> Pose {
         let mut pose = Pose::nominal(cfg);
         for (angle, j) in pose.joint_angles_rad.iter_mut().zip(JOINTS.iter()) {

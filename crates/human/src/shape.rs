@@ -2,19 +2,19 @@
 //!
 //! # Default dimensions and where they come from
 //!
-//! The reference sizes its capsules from an SMPL-X mesh we do not have (reference.md 2.1), so
+//! The reference sizes its capsules from an SMPL-X mesh we do not have (docs/REFERENCE.md 2.1), so
 //! the default body is assembled from the numbers we do have:
 //!
-//! * Point-carrying segments: reference.md 2.3(d), the midpoints of the ranges the shipped point
+//! * Point-carrying segments: docs/REFERENCE.md 2.3(d), the midpoints of the ranges the shipped point
 //!   counts allow: forearm r 0.031 L 0.225; upper arm r 0.050 L 0.255; thigh r 0.083 L 0.375;
 //!   shin r 0.060 L 0.375; foot r 0.050 L 0.225; waist r 0.131; chest r 0.107; upper chest
 //!   r 0.122; head length 0.152 (point radius 0.152 / 1.8); hand sphere r 0.0355. Torso lateral
 //!   lengths 0.32 / 0.28 / 0.32 m give point tubes of 0.8 L = 0.256 / 0.224 / 0.256 m, i.e.
 //!   8 / 7 / 8 rings.
 //! * The wrist sits `forearm_length + forearm_radius / 2` from the elbow, as in the reference's
-//!   link offsets (reference.md 2.2).
+//!   link offsets (docs/REFERENCE.md 2.2).
 //! * Collision-only parts (chosen here, no reference number exists for the default body):
-//!   - hips: radius 0.125 m (the classic Assistive Gym female has 0.127, reference.md 2.3(c)),
+//!   - hips: radius 0.125 m (the classic Assistive Gym female has 0.127, docs/REFERENCE.md 2.3(c)),
 //!     a lateral segment spanning the two hip joints (+-0.065 m), centred 0.06 m toward the feet
 //!     from the pelvis, so the pelvis is 0.38 m wide overall (a 50th-percentile female hip
 //!     breadth is about 0.37 m);
@@ -25,7 +25,7 @@
 //!   - head: a capsule coaxial with the head point tube, segment 0.045..0.075 m from the head
 //!     joint toward the crown, radius 0.090 m. It spans -0.045..+0.165 m along the axis and is
 //!     0.18 m across, matching the reference head mesh's measured extent (-0.047..+0.165 m along
-//!     the axis, 0.17 x 0.20 m across, reference.md 2.3 table) better than the 0.095 m sphere
+//!     the axis, 0.17 x 0.20 m across, docs/REFERENCE.md 2.3 table) better than the 0.095 m sphere
 //!     stand-in, whose top would sit only 0.155 m from the joint.
 //! * Skeleton (bed-plane offsets of the straight body, metres; +y toward the feet): pelvis to
 //!   waist joint 0.013 (the reference's 0.012857), waist to chest joint 0.10, chest to
@@ -35,7 +35,7 @@
 //!   (+-0.065, +0.075) (the reference's -0.075 hip drop). Torso capsule centres: waist 0.047 m,
 //!   chest 0.057 m and upper chest 0.047 m headward of their joints. With the pelvis at
 //!   (0, -0.2) these put the shoulders at (+-0.17, -0.58), the head joint at y -0.76 and the
-//!   crown at -0.925, matching the nominal layout of reference.md 2.5.
+//!   crown at -0.925, matching the nominal layout of docs/REFERENCE.md 2.5.
 //!
 //! # Height
 //!
@@ -235,7 +235,7 @@ impl Dimensions {
             upper_arm_length_m: 0.255,
             forearm_radius_m,
             forearm_length_m,
-            // Wrist link offset forearm_length + forearm_radius / 2, reference.md 2.2.
+            // Wrist link offset forearm_length + forearm_radius / 2, docs/REFERENCE.md 2.2.
             elbow_to_wrist_m: forearm_length_m + forearm_radius_m / 2.0,
             hand_radius_m: 0.0355,
             thigh_radius_m: 0.083,
@@ -254,7 +254,7 @@ impl Dimensions {
             shoulder_radius_m: 0.065,
             neck_radius_m: 0.052,
             head_length_m,
-            // reference.md 3.1: head point radius = head_length / 1.8.
+            // docs/REFERENCE.md 3.1: head point radius = head_length / 1.8.
             head_point_radius_m: head_length_m / 1.8,
             head_collider_radius_m: 0.090,
             head_collider_span_m: [0.045, 0.075],

@@ -1,4 +1,4 @@
-//! Targets: which body parts the robot must uncover (reference.md section 4).
+//! Targets: which body parts the robot must uncover (docs/REFERENCE.md section 4).
 
 use std::fmt;
 use std::str::FromStr;
@@ -8,7 +8,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::part::Part;
 
-/// A target limb set, with the reference's numeric codes as discriminants (reference.md section 4).
+/// A target limb set, with the reference's numeric codes as discriminants (docs/REFERENCE.md section 4).
 ///
 /// Serialised as its kebab-case [`name`](Target::name); deserialised from a name, an alias
 /// (`legs`, `both-lower-legs`), a numeric code as a string (`"12"`) or an integer code.
@@ -142,7 +142,7 @@ impl Target {
         Target::ALL.get(usize::from(code)).copied()
     }
 
-    /// The parts whose points are targets (reference.md section 4, "target parts").
+    /// The parts whose points are targets (docs/REFERENCE.md section 4, "target parts").
     pub fn parts(self) -> &'static [Part] {
         use Part::*;
         match self {

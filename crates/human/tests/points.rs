@@ -8,7 +8,7 @@ use human::{Body, BodyShape, Joint, Part, PointClass, Pose, PoseConfig, Target};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// reference.md 3.2: points per part of the default body.
+/// docs/REFERENCE.md 3.2: points per part of the default body.
 const REFERENCE_COUNTS: [(Part, usize); 16] = [
     (Part::RightHand, 20),
     (Part::RightForearm, 42),
@@ -58,7 +58,7 @@ fn default_counts_match_the_reference_per_part() {
 
 #[test]
 fn target_counts_match_the_reference_table() {
-    // reference.md 4: target points for codes 0..=15; the head always has 85.
+    // docs/REFERENCE.md 4: target points for codes 0..=15; the head always has 85.
     let expected = [
         20, 62, 142, 70, 214, 418, 20, 62, 142, 70, 214, 418, 428, 854, 836, 1690,
     ];

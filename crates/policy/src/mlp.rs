@@ -1,12 +1,12 @@
-//! The supervised policy network of the paper on candle: 12 → 32 → 32 → 4, ReLU, ReLU, tanh (reference.md §10,
-//! optimizers.md §4).
+//! The supervised policy network of the paper on candle: 12 → 32 → 32 → 4, ReLU, ReLU, tanh (docs/REFERENCE.md §10,
+//! docs/NETWORKS.md §4).
 //!
 //! Layout: every dense layer computes `y = x Wᵀ + b` with `W` of shape `[out, in]` and `b` of shape `[out]`, the
 //! PyTorch `nn.Linear` convention. The tensor names are those of PyTorch's
 //! `nn.Sequential(Linear(12, 32), ReLU(), Linear(32, 32), ReLU(), Linear(32, 4), Tanh())` state dict
 //! ([`TENSOR_NAMES`]), so a saved model loads into that module with `load_state_dict` unchanged.
 //!
-//! The input may be standardised ([`InputNormalisation`]); the paper feeds the raw observation (reference.md §8:
+//! The input may be standardised ([`InputNormalisation`]); the paper feeds the raw observation (docs/REFERENCE.md §8:
 //! "no normalisation anywhere"), which is [`InputNormalisation::None`].
 //!
 //! Initialisation is Keras's default, done with our own seeded generator so it is reproducible: Glorot-uniform
@@ -22,9 +22,9 @@ use crate::dense::Dense;
 pub const INPUT_DIM: usize = crate::OBSERVATION_DIM;
 /// Width of the output (the normalised action gx, gy, rx, ry).
 pub const OUTPUT_DIM: usize = crate::ACTION_DIM;
-/// Layer widths from input to output (reference.md §10).
+/// Layer widths from input to output (docs/REFERENCE.md §10).
 pub const LAYER_SIZES: [usize; 4] = [INPUT_DIM, 32, 32, OUTPUT_DIM];
-/// Activation after each dense layer (reference.md §10).
+/// Activation after each dense layer (docs/REFERENCE.md §10).
 pub const ACTIVATIONS: [Activation; 3] = [Activation::Relu, Activation::Relu, Activation::Tanh];
 /// Weight and bias tensor names of each dense layer, PyTorch `nn.Sequential` state-dict names (the activations
 /// occupy the odd indices).
@@ -152,7 +152,7 @@ pub struct Mlp {
 
 impl Mlp {
     /// A freshly initialised network: Glorot-uniform weights drawn in layer order, row-major, from `rng`; zero
-    /// biases (Keras defaults, optimizers.md §4).
+    /// biases (Keras defaults, docs/NETWORKS.md §4).
     pub fn glorot(rng: &mut impl Rng, input: InputNormalisation) -> Result<Mlp, MlpError> {
         let layers = (0..ACTIVATIONS.len())
             .map(|k| {

@@ -1,4 +1,5 @@
-//! Supervised training of the [`Mlp`] on collected observation-action pairs (reference.md §10, optimizers.md §4).
+//! Supervised training of the [`Mlp`] on collected observation-action pairs (docs/REFERENCE.md §10, docs/NETWORKS.md
+//! §4).
 //!
 //! The paper's recipe: pairs with reward > 90, MSE on the normalised action (mean over the 4 outputs and the batch,
 //! as Keras's `mse`), Adam (lr 1e-3, β1 0.9, β2 0.999, ε 1e-7), batch 8, 100 epochs, shuffled every epoch. Added
@@ -62,11 +63,11 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
-            // Paper: "100 epochs", consistent with the shipped models' Adam step counters (reference.md §9).
+            // Paper: "100 epochs", consistent with the shipped models' Adam step counters (docs/REFERENCE.md §9).
             epochs: 100,
             // Paper: batch size 8.
             batch_size: 8,
-            // Keras 2.3 Adam defaults as stored in the shipped model (optimizers.md §4).
+            // Keras 2.3 Adam defaults as stored in the shipped model (docs/NETWORKS.md §4).
             learning_rate: 1e-3,
             beta1: 0.9,
             beta2: 0.999,
@@ -74,7 +75,7 @@ impl Default for TrainConfig {
             // The paper keeps pairs "with reward > 90".
             min_reward: 90.0,
             best_per_pose: false,
-            // The paper feeds the raw observation (reference.md §8).
+            // The paper feeds the raw observation (docs/REFERENCE.md §8).
             standardise: false,
             // The paper states no split; one pose in ten measures generalisation to unseen poses.
             holdout_fraction: 0.1,
@@ -313,7 +314,7 @@ pub fn train(
         });
     }
     // candle's CPU matmul hands work to rayon; a private one-thread pool keeps training single-threaded (fastest at
-    // batch 8, deps.md §3) and independent of the global pool.
+    // batch 8, docs/DEPENDENCIES.md §3) and independent of the global pool.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

@@ -39,7 +39,7 @@ fn sphere_10d_reaches_1e_8() {
     let es = run(es, sphere, 1);
     assert_eq!(es.stop(), Some(StopReason::Ftarget));
     assert!(es.best().unwrap().1 <= 1e-8);
-    // pycma needs a median of 1240 evaluations on this problem (optimizers.md §2).
+    // pycma needs a median of 1240 evaluations on this problem (docs/CMAES.md §2).
     assert!(es.evaluations() < 2000, "{} evaluations", es.evaluations());
 }
 

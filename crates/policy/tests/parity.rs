@@ -1,5 +1,5 @@
 //! Statistical parity of `policy::cmaes` (pycma preset) with pycma 4.6.0, under the protocol
-//! of optimizers.md §2 and the baseline in shared/spec/pycma-baseline.tsv.
+//! of docs/CMAES.md §2 and the baseline in shared/spec/pycma-baseline.tsv.
 //!
 //! Protocol: 21 seeds; x0 ~ U[-1, 1]^n from its own stream (ChaCha8, seed 10000 + s), the
 //! CMA-ES stream seeded with s + 1; σ0 = 0.5; target f − f_opt < 1e-8 (pycma `ftarget`);

@@ -1,4 +1,4 @@
-//! PPO on the synthetic contextual bandit of optimizers.md §3.6: the tuned preset reaches within 5 % of the
+//! PPO on the synthetic contextual bandit of docs/NETWORKS.md §3.6: the tuned preset reaches within 5 % of the
 //! known optimum (80) in 5000 rollouts, and training is bit-identical for any thread count and across a resume.
 
 use policy::ppo::{Episodes, OBS_DIM, Ppo, PpoConfig, Preset, StepOutcome};

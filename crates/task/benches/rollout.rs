@@ -16,7 +16,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| Scene::build(black_box(&config), spec, 7).unwrap())
     });
     let scene = Scene::build(&config, spec, 7).unwrap();
-    // The paper's both-lower-legs PPO action at the nominal pose (reference.md 11): a 1.04 m pull.
+    // The paper's both-lower-legs PPO action at the nominal pose (docs/REFERENCE.md 11): a 1.04 m pull.
     let action = Action::new([0.0, 0.476, 0.0, -0.514]).unwrap();
     group.bench_function("rollout", |b| {
         b.iter(|| rollout(black_box(&scene), &action))

@@ -1,4 +1,4 @@
-//! Task-level convergence for one material and substep count (docs/PHYSICS.md, physics.md section 6 item 9).
+//! Task-level convergence for one material and substep count (docs/PHYSICS.md, docs/SOLVER.md section 6 item 9).
 //!
 //! ```text
 //! cargo run --release -p task --example convergence_sweep -- STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS [DROP_SUBSTEPS]

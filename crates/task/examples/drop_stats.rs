@@ -1,4 +1,5 @@
-//! Statistics of the dropped blanket for comparison with the reference (reference.md Appendix A.1; docs/PHYSICS.md).
+//! Statistics of the dropped blanket for comparison with the reference (docs/REFERENCE.md Appendix A.1;
+//! docs/PHYSICS.md).
 //!
 //! ```text
 //! cargo run --release -p task --example drop_stats

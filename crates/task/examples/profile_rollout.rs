@@ -25,7 +25,7 @@ fn main() {
     let t = Instant::now();
     let scene = Scene::build(&config, SceneSpec::new(Target::LowerLegs), 7).expect("scene builds");
     let scene_ms = t.elapsed().as_secs_f64() * 1e3;
-    // The paper's both-lower-legs PPO action at the nominal pose (reference.md 11): a 1.04 m pull.
+    // The paper's both-lower-legs PPO action at the nominal pose (docs/REFERENCE.md 11): a 1.04 m pull.
     let action = Action::new([0.0, 0.476, 0.0, -0.514]).expect("in range");
     let t = Instant::now();
     let mut covered = 0;

@@ -1,7 +1,8 @@
 //! The action: a grasp point and a release point on the bed plane, each in normalised units [-1, 1].
 //!
 //! Out-of-range or non-finite actions are rejected at this boundary with an [`ActionError`]; they are never clamped
-//! silently (DESIGN.md section 5). The reference environment did not clip either (reference.md section 6, step 2).
+//! silently (docs/REFERENCE.md section 6). The reference environment did not clip either (docs/REFERENCE.md section 6,
+//! step 2).
 
 use std::fmt;
 use std::str::FromStr;

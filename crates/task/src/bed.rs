@@ -1,10 +1,11 @@
 //! The hospital bed: a mattress box on a floor plane.
 //!
-//! Frame (DESIGN.md section 2): z up, floor at z = 0, bed centre at x = 0, y = 0, long axis y, head toward -y.
-//! The mattress of the reference's `hospital_bed.urdf` spans x in [-0.44, 0.44], y in [-1.05, 1.05] and z in
-//! [0.43, 0.58] (reference.md section 1.2). Under the mattress the reference's bed frame fills the space down to the
-//! floor (its parts lie below z = 0.5, reference.md 1.2), so the blanket collides with one solid box from the floor
-//! to the mattress top ([`Bed::collider`]). The frame's head and foot boards are not modelled (see ARCHITECTURE.md).
+//! Frame (docs/REFERENCE.md section 1.3): z up, floor at z = 0, bed centre at x = 0, y = 0, long axis y, head toward
+//! -y. The mattress of the reference's `hospital_bed.urdf` spans x in [-0.44, 0.44], y in [-1.05, 1.05] and z in
+//! [0.43, 0.58] (docs/REFERENCE.md section 1.2). Under the mattress the reference's bed frame fills the space down to
+//! the floor (its parts lie below z = 0.5, docs/REFERENCE.md 1.2), so the blanket collides with one solid box from the
+//! floor to the mattress top ([`Bed::collider`]). The frame's head and foot boards are not modelled (see
+//! ARCHITECTURE.md).
 
 use cloth::{BoxCollider, Vec3};
 use serde::{Deserialize, Serialize};
@@ -27,7 +28,7 @@ pub struct Bed {
 
 impl Default for Bed {
     fn default() -> Self {
-        // reference.md 1.2: 0.88 m x 2.10 m mattress, top at 0.58 m, two 0.15 m thick boxes.
+        // docs/REFERENCE.md 1.2: 0.88 m x 2.10 m mattress, top at 0.58 m, two 0.15 m thick boxes.
         Bed {
             half_width_m: 0.44,
             half_length_m: 1.05,
@@ -86,7 +87,7 @@ impl Bed {
     }
 
     /// Maps a normalised bed-plane coordinate pair in [-1, 1]^2 to metres: (0.44 u, 1.05 v) by default
-    /// (reference.md section 6, step 2).
+    /// (docs/REFERENCE.md section 6, step 2).
     pub fn unit_to_m(&self, u: f32, v: f32) -> [f32; 2] {
         [u * self.half_width_m, v * self.half_length_m]
     }

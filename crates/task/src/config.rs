@@ -16,7 +16,7 @@ pub struct PhysicsConfig {
     pub control_step_s: f32,
     /// XPBD substeps per control step (default: 4, i.e. 2.5 ms substeps): the smallest N whose rollouts agree with
     /// 2N within the chaos floor on every seed of the sweep in docs/PHYSICS.md (N = 3 does not). The convergence
-    /// test compares N with 2N and holds the difference within the chaos floor (physics.md 6 item 9).
+    /// test compares N with 2N and holds the difference within the chaos floor (docs/SOLVER.md 6 item 9).
     pub substeps: u32,
     /// XPBD substeps per control step during the blanket drop (default: 12). The drop is simulated once per pose
     /// and shared by every rollout of that pose, so it can afford finer steps: at 6 substeps the settled blanket
@@ -36,7 +36,7 @@ impl Default for PhysicsConfig {
     }
 }
 
-/// The blanket drop and its optional pose noise (reference.md 5.3, 5.4).
+/// The blanket drop and its optional pose noise (docs/REFERENCE.md 5.3, 5.4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BlanketConfig {
@@ -69,7 +69,7 @@ impl Default for BlanketConfig {
             centre_xy_m: [0.0, 0.2],
             drop_duration_s: 1.0,
             // After the reference's 1 s the flaps over the mattress sides still swing (max speed ~0.8 m/s); every
-            // rollout of a pose starts from this state, so let it come to rest first (physics.md 3.3, damping).
+            // rollout of a pose starts from this state, so let it come to rest first (docs/SOLVER.md 3.3, damping).
             settled_rms_speed_m_s: 0.01,
             settle_max_s: 2.0,
             drop_jitter_m: 0.0,
@@ -80,7 +80,7 @@ impl Default for BlanketConfig {
     }
 }
 
-/// The grasp-lift-move-hold-release-settle schedule (reference.md section 6).
+/// The grasp-lift-move-hold-release-settle schedule (docs/REFERENCE.md section 6).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RolloutConfig {

@@ -1,7 +1,7 @@
 //! Which body points the blanket covers.
 //!
 //! A body point is covered when some blanket vertex lies strictly closer than the cover radius (lambda = 0.028 m)
-//! in the bed plane; height is ignored (reference.md section 7.1, paper eq. for C(p)):
+//! in the bed plane; height is ignored (docs/REFERENCE.md section 7.1, paper eq. for C(p)):
 //!
 //! ```text
 //! covered(p) = exists v in V : (p.x - v.x)^2 + (p.y - v.y)^2 < lambda^2

@@ -1,4 +1,4 @@
-//! The 12-number observation a policy sees (reference.md section 8).
+//! The 12-number observation a policy sees (docs/REFERENCE.md section 8).
 //!
 //! Order: right knee, left knee, right elbow, left elbow; for each `(x, y, yaw)`. Positions are joint centres in
 //! the bed frame, metres. Yaw is the heading of the shin (knee to ankle) or forearm (elbow to wrist) in the bed plane

@@ -3,7 +3,7 @@
 //! With `P_t` the target points, `P_n'` the non-target points still covered after the drop (non-target points the
 //! drop left uncovered are pruned), `P_h'` the head points left uncovered by the drop (head points the drop covered
 //! are pruned), `rho_t` the target points uncovered after the action, `rho_n` the points of `P_n'` uncovered and
-//! `rho_h` the points of `P_h'` covered (reference.md sections 7.2 and 7.3):
+//! `rho_h` the points of `P_h'` covered (docs/REFERENCE.md sections 7.2 and 7.3):
 //!
 //! ```text
 //! R_t = +100 rho_t / |P_t|
@@ -13,7 +13,7 @@
 //! R   = R_t + R_n + R_h + R_d
 //! ```
 //!
-//! Metrics (reference.md 7.4): TP = rho_t, FP = rho_n, FN = |P_t| - rho_t, F1 = TP / (TP + (FP + FN) / 2).
+//! Metrics (docs/REFERENCE.md 7.4): TP = rho_t, FP = rho_n, FN = |P_t| - rho_t, F1 = TP / (TP + (FP + FN) / 2).
 
 use human::PointClass;
 use serde::{Deserialize, Serialize};
@@ -25,7 +25,7 @@ use crate::error::{ConfigError, non_negative, positive};
 #[serde(rename_all = "kebab-case")]
 pub enum Normalisation {
     /// Divide by the number of target points, as the reference code does (and as the paper's reported rewards
-    /// imply, reference.md 7.3).
+    /// imply, docs/REFERENCE.md 7.3).
     Reference,
     /// Divide by the number of (pruned) non-target points, as the paper's text says.
     Paper,
@@ -138,7 +138,7 @@ pub struct Reward {
     pub distance: f32,
 }
 
-/// True positives, false positives, false negatives and F1 (reference.md 7.4).
+/// True positives, false positives, false negatives and F1 (docs/REFERENCE.md 7.4).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Target points uncovered.
@@ -283,7 +283,7 @@ mod tests {
 
     #[test]
     fn reference_normalisation_divides_nontarget_by_target_count() {
-        // reference.md 7.3: code 4 uncovering all 1476 non-target points gives -690.
+        // docs/REFERENCE.md 7.3: code 4 uncovering all 1476 non-target points gives -690.
         let c = Counts {
             target_total: 214,
             target_uncovered: 0,
@@ -306,7 +306,7 @@ mod tests {
 
     #[test]
     fn real_robot_left_arm_example_matches_reported_reward() {
-        // reference.md 7.3: recall 1.00, precision 0.24 => 100 - 100 * (1/0.24 - 1) = about -217 (paper: -222).
+        // docs/REFERENCE.md 7.3: recall 1.00, precision 0.24 => 100 - 100 * (1/0.24 - 1) = about -217 (paper: -222).
         let c = Counts {
             target_total: 100,
             target_uncovered: 100,

@@ -1,4 +1,4 @@
-//! One rollout, exactly the reference sequence (reference.md section 6; DESIGN.md section 5):
+//! One rollout, exactly the reference sequence (docs/REFERENCE.md section 6):
 //!
 //! 1. scale the action: grasp g = (0.44 gx, 1.05 gy), release r = (0.44 rx, 1.05 ry);
 //! 2. take the 4 blanket vertices nearest to g in x-y (ties by index); "clipped" when none is within 2.8 cm
@@ -95,7 +95,7 @@ pub struct Rollout {
     pub release_m: [f32; 2],
     /// Distance from the grasp point to the nearest vertex in x-y, metres.
     pub nearest_vertex_m: f32,
-    /// True when no vertex was within the clip radius of the grasp point (reference.md 6, step 5).
+    /// True when no vertex was within the clip radius of the grasp point (docs/REFERENCE.md 6, step 5).
     pub clipped: bool,
     /// Grasped vertex indices, nearest first.
     pub anchors: Vec<u32>,
@@ -137,7 +137,7 @@ pub fn nearest_vertices(positions: &[Vec3], xy: [f32; 2], k: usize) -> Vec<(u32,
     best.into_iter().map(|(d2, i)| (i, d2.sqrt())).collect()
 }
 
-/// Number of move steps and the per-step displacement (reference.md 6, step 8: Python floor division).
+/// Number of move steps and the per-step displacement (docs/REFERENCE.md 6, step 8: Python floor division).
 pub fn move_schedule(delta: [f32; 2], step_length_m: f32) -> (u32, [f32; 2]) {
     let n = delta
         .iter()
@@ -223,7 +223,7 @@ pub fn rollout_observed(
     };
 
     'schedule: {
-        // Lift to an absolute height (reference.md 6 step 7): z_k = z_0 + k * 5 mm while z <= top + lift.
+        // Lift to an absolute height (docs/REFERENCE.md 6 step 7): z_k = z_0 + k * 5 mm while z <= top + lift.
         let lift_z = bed.top_z_m + rc.lift_height_m;
         let mut k = 0u32;
         while first.z + k as f32 * rc.step_length_m <= lift_z {

@@ -1,7 +1,7 @@
 //! A settled scene: the body settled on the mattress and the blanket dropped on it, built once per pose.
 //!
 //! Every rollout on the same pose starts from [`Scene::cloth`] (cloned), so the drop is simulated once per pose
-//! rather than once per rollout as in the reference (physics.md section 0, "Caching").
+//! rather than once per rollout as in the reference (docs/SOLVER.md section 0, "Caching").
 //!
 //! Randomness: one seed per scene. The pose, the body shape and the blanket pose each draw from their own ChaCha8
 //! stream of that seed ([`crate::seeds`]), so turning `--vary-blanket` on does not change the pose of the same seed.
@@ -21,7 +21,7 @@ use crate::{ConfigError, Counts, Observation, TaskConfig, coverage, reward};
 pub enum PoseMode {
     /// Nominal pose, no joint noise.
     Nominal,
-    /// Nominal pose plus seeded joint noise (reference.md 2.5).
+    /// Nominal pose plus seeded joint noise (docs/REFERENCE.md 2.5).
     Random,
 }
 
@@ -32,7 +32,7 @@ pub struct SceneSpec {
     pub target: Target,
     /// Nominal or random pose.
     pub pose: PoseMode,
-    /// Draw the blanket's drop pose (reference.md 5.4).
+    /// Draw the blanket's drop pose (docs/REFERENCE.md 5.4).
     pub vary_blanket: bool,
     /// Draw the body shape (height 1.60-1.85 m).
     pub vary_body: bool,
@@ -150,7 +150,7 @@ impl Scene {
             .collect();
 
         let blanket_pose = if spec.vary_blanket {
-            // reference.md 5.4: drawn in the order y, x, yaw.
+            // docs/REFERENCE.md 5.4: drawn in the order y, x, yaw.
             let b = &config.blanket;
             let mut rng = stream(STREAM_BLANKET);
             let dy = draw(&mut rng, b.noise_y_m);

@@ -51,17 +51,15 @@ mod top_view;
 #[cfg(test)]
 mod tests;
 
-use std::fmt;
-
 use tiny_skia::{Color, Pixmap};
 
 use canvas::{INK, Rgb, draw_text_fitted, text_width_px};
 pub use picture::{
-    BLANKET_OPACITY, IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, MAX_COORDINATE_M, PointState, RenderError, RolloutPicture,
+    BLANKET_OPACITY, IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, MAX_COORDINATE_M, PointState, RenderError,
+    RolloutPicture,
 };
 use side_view::SideView;
 use top_view::TopView;
-
 
 /// Renders the before/after rollout picture and returns it as PNG bytes.
 ///

@@ -23,10 +23,10 @@ pub struct CollectConfig {
 impl Default for CollectConfig {
     fn default() -> Self {
         CollectConfig {
-            // The paper's "reward value of at least 95" (reference.md §9).
+            // The paper's "reward value of at least 95" (docs/REFERENCE.md §9).
             reward_threshold: 95.0,
             // "no such action was found after 300 simulation rollouts"; the counter is checked after whole
-            // generations (optimizers.md §1.1, stop 2).
+            // generations (docs/CMAES.md §1.1, stop 2).
             max_rollouts_per_pose: 300,
             // cpu_count()//4 on the authors' 32-core machine, also pycma's default 4 + ⌊3 ln 4⌋ for n = 4.
             population: 8,

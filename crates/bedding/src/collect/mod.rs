@@ -1,5 +1,5 @@
-//! The paper's self-supervised data collection: one fresh CMA-ES per random pose (optimizers.md §1.1,
-//! reference.md §9). No I/O: the caller receives every finished generation through a callback and stores it.
+//! The paper's self-supervised data collection: one fresh CMA-ES per random pose (docs/CMAES.md §1.1,
+//! docs/REFERENCE.md §9). No I/O: the caller receives every finished generation through a callback and stores it.
 //!
 //! # Protocol
 //!
@@ -140,7 +140,7 @@ impl PoseRun {
         candidates: &[Vec<f64>],
         rewards: &[f32],
     ) -> Result<Option<PoseStop>, CollectError> {
-        // optimizers.md §1.1: "cost = −reward"; the f32 reward widens to f64 exactly, so a replay from the stored
+        // docs/CMAES.md §1.1: "cost = −reward"; the f32 reward widens to f64 exactly, so a replay from the stored
         // f32 rewards tells bit-identical costs.
         let costs: Vec<f64> = rewards.iter().map(|&r| -(r as f64)).collect();
         self.es.tell(candidates, &costs)?;
@@ -149,7 +149,7 @@ impl PoseRun {
         s.rollouts += rewards.len() as u32;
         let best = rewards.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         s.best_reward = s.best_reward.max(best);
-        // reference.md §9 per-pose stop: any candidate >= threshold, else >= max rollouts, else a pycma stop.
+        // docs/REFERENCE.md §9 per-pose stop: any candidate >= threshold, else >= max rollouts, else a pycma stop.
         s.stop = if rewards.iter().any(|&r| r >= self.threshold) {
             Some(PoseStop::Solved)
         } else if s.rollouts >= self.max_rollouts {

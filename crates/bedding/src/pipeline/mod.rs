@@ -1,4 +1,4 @@
-//! The paper's whole pipeline for each of its targets (reference.md §14.1): collect CMA-ES rollouts, train the
+//! The paper's whole pipeline for each of its targets (docs/REFERENCE.md §14.1): collect CMA-ES rollouts, train the
 //! supervised policy, train the PPO policy of each preset (`paper`, `tuned`), evaluate every policy (original
 //! conditions, varied blanket, varied body) beside the random floor and the CMA-ES oracle ceiling, and write
 //! `DIR/RESULTS.md` with our table beside the paper's (its CMA-ES-data and PPO columns), the budget, the wall time

@@ -3,7 +3,7 @@
 
 use human::Target;
 
-/// The paper's CMA-ES-data supervised policy in simulation (reference.md §14.1, 100 trials each): target,
+/// The paper's CMA-ES-data supervised policy in simulation (docs/REFERENCE.md §14.1, 100 trials each): target,
 /// mean F1, mean reward, reward standard deviation.
 pub const PAPER_CMAES: [(Target, f64, f64, f64); 6] = [
     (Target::RightLowerLeg, 0.78, 44.4, 75.4),
@@ -14,7 +14,7 @@ pub const PAPER_CMAES: [(Target, f64, f64, f64); 6] = [
     (Target::EntireBody, 0.94, 88.7, 7.5),
 ];
 
-/// The paper's PPO policy in simulation (reference.md §14.1, 100 trials each): target, mean F1, mean reward,
+/// The paper's PPO policy in simulation (docs/REFERENCE.md §14.1, 100 trials each): target, mean F1, mean reward,
 /// reward standard deviation.
 pub const PAPER_PPO: [(Target, f64, f64, f64); 6] = [
     (Target::RightLowerLeg, 0.72, 54.6, 36.5),
@@ -25,13 +25,13 @@ pub const PAPER_PPO: [(Target, f64, f64, f64); 6] = [
     (Target::EntireBody, 0.94, 87.2, 17.4),
 ];
 
-/// The paper's PPO training budget per policy, rollouts (reference.md §14.3; its checkpoints hold 5,024, 157
+/// The paper's PPO training budget per policy, rollouts (docs/REFERENCE.md §14.3; its checkpoints hold 5,024, 157
 /// iterations of 32).
 pub const PAPER_PPO_ROLLOUTS: u64 = 5000;
 /// PPO training rollouts per target and preset of a `--quick` smoke run: one iteration of the presets' 32 (the
 /// smallest whole batch; every PPO rollout and evaluation episode builds a fresh scene, which dominates the cost).
 pub const QUICK_PPO_ROLLOUTS: u64 = 32;
-/// The paper's collection budget per target, rollouts (reference.md §14.3).
+/// The paper's collection budget per target, rollouts (docs/REFERENCE.md §14.3).
 pub const PAPER_COLLECT_ROLLOUTS: u64 = 5000;
 /// The paper's evaluation trials per target.
 pub const PAPER_EPISODES: u32 = 100;

@@ -144,7 +144,7 @@ pub fn results_markdown(
         "PPO was not run (--ppo-presets none).".to_string()
     } else {
         format!(
-            "Paper PPO: its PPO policy (reference.md §14.1, 100 trials, 5,000 training rollouts). Ours PPO: the \
+            "Paper PPO: its PPO policy (docs/REFERENCE.md §14.1, 100 trials, 5,000 training rollouts). Ours PPO: the \
              deterministic mean action of the policy trained with each preset ({}) on {} rollouts (rounded up to \
              whole iterations, see the budget), on the same episodes.",
             budget
@@ -158,8 +158,8 @@ pub fn results_markdown(
     };
     let _ = writeln!(
         md,
-        "Paper supervised: the CMA-ES-data policy of reference.md §14.1 (100 trials). Ours supervised: mean over {} \
-         seeded episodes. {ppo_text} Random: uniform actions, {} episodes. Oracle: CMA-ES on each evaluation pose \
+        "Paper supervised: the CMA-ES-data policy of docs/REFERENCE.md §14.1 (100 trials). Ours supervised: mean \
+         over {} seeded episodes. {ppo_text} Random: uniform actions, {} episodes. Oracle: CMA-ES on each evaluation pose \
          itself (the ceiling of the data), {} episodes of at most {} rollouts. Rewards as mean (+-population std).\n",
         budget.episodes, budget.episodes, budget.oracle_episodes, budget.oracle_rollouts
     );

@@ -1,4 +1,4 @@
-//! PPO on fresh random poses (reference.md §11, optimizers.md §3) as a checkpointed, resumable run: a
+//! PPO on fresh random poses (docs/REFERENCE.md §11, docs/NETWORKS.md §3) as a checkpointed, resumable run: a
 //! per-iteration CSV log, a checkpoint every K iterations and at a stop, and the actor written as a `bedding-ppo`
 //! model at the end.
 //!

@@ -1,5 +1,5 @@
 //! `bedding act`: a trained policy's grasp and release points for one observed pose, in metres in the bed frame
-//! (for a real robot, reference.md §12).
+//! (for a real robot, docs/REFERENCE.md §12).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -26,7 +26,7 @@ use task::{Action, PoseMode, Rollout, Scene, SceneSpec, TaskConfig, coverage, ro
 use bedding::config::Config;
 
 /// The fixed actions (gx, gy, rx, ry in normalised bed units) of the throughput rows, `bedding export` and the
-/// peer harnesses. The first is the paper's both-lower-legs PPO action at the nominal pose (reference.md 11).
+/// peer harnesses. The first is the paper's both-lower-legs PPO action at the nominal pose (docs/REFERENCE.md 11).
 pub(crate) const BENCH_ACTIONS: [[f32; 4]; 8] = [
     [0.0, 0.476, 0.0, -0.514],
     [0.3, 0.6, 0.5, -0.2],

@@ -13,7 +13,7 @@ use policy::supervised::{TrainConfig, TrainError};
 use serde_json::json;
 
 /// The supervised learner's flags of `bedding train` (`--algo mlp`); [`Default`] gives the command's defaults,
-/// the paper's preset (DESIGN.md 7).
+/// the paper's preset (docs/REFERENCE.md 10).
 #[derive(Clone, Debug, PartialEq, clap::Args)]
 pub struct MlpFlags {
     /// Passes over the training pairs (mlp).

@@ -1,5 +1,6 @@
-//! `bedding train --algo ppo`: PPO on fresh random poses (reference.md §11, optimizers.md §3), with a per-iteration
-//! CSV log, checkpoints every K iterations and `--resume`; writes the actor as a `bedding-ppo` `.safetensors` model.
+//! `bedding train --algo ppo`: PPO on fresh random poses (docs/REFERENCE.md §11, docs/NETWORKS.md §3), with a
+//! per-iteration CSV log, checkpoints every K iterations and `--resume`; writes the actor as a `bedding-ppo`
+//! `.safetensors` model.
 //!
 //! `bedding train` parses [`TrainCli`] (the supervised flags plus `--algo` and the PPO flags) and dispatches: `mlp`
 //! to [`super::train::run`] unchanged, `ppo` to [`run`].
@@ -33,7 +34,7 @@ pub enum Algo {
 pub enum PresetArg {
     /// The reference's RLlib settings (clip actions, state-dependent log-std, std 1, value clip 10).
     Paper,
-    /// optimizers.md §3.6: tanh squashing, free log-std from 0.5, critic on scaled rewards.
+    /// docs/NETWORKS.md §3.6: tanh squashing, free log-std from 0.5, critic on scaled rewards.
     Tuned,
 }
 

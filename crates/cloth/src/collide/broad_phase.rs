@@ -6,7 +6,7 @@ use glam::{Vec2, Vec3};
 
 use super::capsule::{CapsuleData, REACH_SLACK_M};
 
-/// Side of the broad-phase grid cells over the capsules, in m. physics.md 3.4 proposed 10 cm; 1.5 cm cells (smaller
+/// Side of the broad-phase grid cells over the capsules, in m. docs/SOLVER.md 3.4 proposed 10 cm; 1.5 cm cells (smaller
 /// than the blanket's 3.2 cm spacing) list fewer capsules per cell and give tighter per-cell z bounds (measured
 /// against 1, 1.25, 2 and 2.5 cm in docs/PERFORMANCE.md section 4). Results do not depend on it: the capsule pass
 /// equals testing every capsule.
@@ -97,7 +97,7 @@ impl CapsuleGrid {
             for cy in cell_of(bmin.y, lo.y, n_cy)..=cell_of(bmax.y, lo.y, n_cy) {
                 for cx in cell_of(bmin.x, lo.x, n_cx)..=cell_of(bmax.x, lo.x, n_cx) {
                     let centre = lo + (Vec2::new(cx as f32, cy as f32) + 0.5) * BROAD_PHASE_CELL_M;
-                    // Distance from the cell centre to the projected axis segment (physics.md 3.4, in 2-D).
+                    // Distance from the cell centre to the projected axis segment (docs/SOLVER.md 3.4, in 2-D).
                     let t = if ab_len2 > 0.0 {
                         ((centre - a).dot(ab) / ab_len2).clamp(0.0, 1.0)
                     } else {

@@ -1,6 +1,6 @@
 //! Capsule geometry in closed form: the closest point on a capsule's axis, the precomputed [`CapsuleData`] of the
 //! collision passes (with its exact bounding-box reject), and the public signed distance and closest surface point
-//! (physics.md 3.4).
+//! (docs/SOLVER.md 3.4).
 
 use glam::Vec3;
 use parry3d::shape::Capsule;
@@ -12,7 +12,7 @@ pub(super) const REACH_SLACK_M: f32 = 1e-4;
 /// Closest point to `p` on the segment `a + t ab`, `t` in [0, 1]; `inv_len2` = 1 / |ab|^2 (0 if degenerate).
 #[inline]
 fn closest_on_segment(p: Vec3, a: Vec3, ab: Vec3, inv_len2: f32) -> Vec3 {
-    // t = clamp(dot(p - a, b - a) / |b - a|^2, 0, 1), c = a + t (b - a) (physics.md 3.4).
+    // t = clamp(dot(p - a, b - a) / |b - a|^2, 0, 1), c = a + t (b - a) (docs/SOLVER.md 3.4).
     let t = ((p - a).dot(ab) * inv_len2).clamp(0.0, 1.0);
     a + ab * t
 }
@@ -73,7 +73,7 @@ impl CapsuleData {
     }
 }
 
-/// Signed distance in m from `p` to the surface of `capsule` (negative inside), closed form (physics.md 3.4).
+/// Signed distance in m from `p` to the surface of `capsule` (negative inside), closed form (docs/SOLVER.md 3.4).
 pub fn capsule_signed_distance_m(capsule: &Capsule, p: Vec3) -> f32 {
     let d = CapsuleData::new(capsule);
     (p - d.closest_axis_point(p)).length() - d.radius_m

@@ -1,5 +1,5 @@
 //! Static colliders (capsules, boxes, planes), their broad phase, and the vertex projections with position-level
-//! Coulomb friction used inside every substep (physics.md 3.4).
+//! Coulomb friction used inside every substep (docs/SOLVER.md 3.4).
 //!
 //! Every projection keeps the vertex `margin` outside the true surface. After a vertex `p` is pushed out along the
 //! contact normal `n` by `depth`, friction acts on its displacement since the substep start `x_prev` (relative to
@@ -57,7 +57,7 @@ impl CollisionWorld {
     ///
     /// Capsules are treated as resting on something: below its axis a capsule's cross-section is extruded straight
     /// down by its radius, so a vertex never gets wedged under a body part (contact normals with n_z >= 0,
-    /// physics.md 3.4). [`CollisionWorld::penetration_depth_m`] still measures against the true capsule.
+    /// docs/SOLVER.md 3.4). [`CollisionWorld::penetration_depth_m`] still measures against the true capsule.
     pub fn new(
         capsules: Vec<Capsule>,
         boxes: Vec<BoxCollider>,

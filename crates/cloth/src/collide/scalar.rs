@@ -106,7 +106,7 @@ pub(super) fn resolve_plane(pl: &Plane, p: &mut Vec3, x_prev: Vec3, margin: f32,
 }
 
 /// Static capsule with the under-bulge treated as solid: for a vertex below the closest axis point (but above the
-/// capsule's bottom) only the horizontal offset counts, so the contact normal has n_z >= 0 (physics.md 3.4).
+/// capsule's bottom) only the horizontal offset counts, so the contact normal has n_z >= 0 (docs/SOLVER.md 3.4).
 #[inline(always)]
 pub(super) fn resolve_capsule(
     c: &CapsuleData,

@@ -186,7 +186,7 @@ fn project_if(
     }
 }
 
-/// Prediction of one coordinate (physics.md 3.8): x_prev = x, v = (v + g h) damp, x += v h, for every vertex.
+/// Prediction of one coordinate (docs/SOLVER.md 3.8): x_prev = x, v = (v + g h) damp, x += v h, for every vertex.
 /// Kinematic vertices (w = 0) are exactly the grasped ones: their position is overwritten by the gripper right after
 /// this and their velocity is recomputed from positions at the end of the substep, so predicting them too changes
 /// nothing and keeps the loop free of branches (SIMD).

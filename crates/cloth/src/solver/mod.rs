@@ -1,5 +1,5 @@
 //! Small-step XPBD (Macklin et al. 2016, 2019): one Gauss-Seidel pass over the distance constraints per substep,
-//! then collisions with friction, then velocities from positions (physics.md 3.8).
+//! then collisions with friction, then velocities from positions (docs/SOLVER.md 3.8).
 //!
 //! One substep of length h, for every vertex with inverse mass w > 0:
 //! 1. v <- (v + g h) max(0, 1 - c h); x_prev <- x; x <- x + v h  (symplectic Euler prediction with linear damping);
@@ -14,7 +14,7 @@
 //! The solver works on its own structure-of-arrays copy of the state (one `f32` array per coordinate), loaded at the
 //! start of [`Solver::step`] and stored back at its end, and exploits the regular grid: every constraint family is
 //! a fixed stencil between vertex `(i, j)` and a neighbour, with one rest length per family, so no index lists are
-//! read. Each family is split into colours whose constraints share no vertex (physics.md 3.1, 4), so the
+//! read. Each family is split into colours whose constraints share no vertex (docs/SOLVER.md 3.1, 4), so the
 //! constraints of one colour are independent and one Gauss-Seidel pass over a colour equals a Jacobi pass over it;
 //! the compiler then turns each colour into SIMD loops, compiled three times by `multiversion` (AVX-512, AVX2 and
 //! the x86-64 baseline SSE2; no per-machine build flags) and dispatched once to the widest the machine has
@@ -235,7 +235,7 @@ impl Solver {
         Ok((contacts, max_speed))
     }
 
-    /// 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (physics.md 3.8).
+    /// 1. Prediction: v += g h, v *= max(0, 1 - c h), x_prev = x, x += v h (docs/SOLVER.md 3.8).
     fn predict(&mut self, params: &ClothParams, h: f32) {
         let damp = (1.0 - params.damping_per_s * h).max(0.0);
         let g_h = params.gravity_m_s2 * h;
@@ -274,7 +274,7 @@ impl Solver {
             rest_m,
             alpha_tilde: alpha * inv_h2,
         };
-        // Indexed by Stencil; the rest lengths of the regular grid (physics.md 3.1), one per stencil.
+        // Indexed by Stencil; the rest lengths of the regular grid (docs/SOLVER.md 3.1), one per stencil.
         let table = [
             coeffs(dx, params.stretch_compliance_m_per_n),
             coeffs(dy, params.stretch_compliance_m_per_n),

@@ -1,5 +1,5 @@
 //! pycma's BoundTransform: the periodic lin-quad map from the unbounded genotype into a box
-//! (`BoxConstraintsLinQuadTransformation`, optimizers.md §1.5).
+//! (`BoxConstraintsLinQuadTransformation`, docs/CMAES.md §1.5).
 //!
 //! Per coordinate with bounds [lb, ub] and margins a_l = min((ub−lb)/2, max(1, |lb|)/20),
 //! a_u = min((ub−lb)/2, max(1, |ub|)/20) (1 for an infinite bound):

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::CmaesError;
 
-/// Which strategy-parameter formulas to use (optimizers.md §1.2 and §1.4).
+/// Which strategy-parameter formulas to use (docs/CMAES.md §1.2 and §1.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
@@ -19,7 +19,7 @@ pub enum Preset {
     Tutorial,
 }
 
-/// What to do when the fitness of a generation is flat (optimizers.md §1.6 and §1.8).
+/// What to do when the fitness of a generation is flat (docs/CMAES.md §1.6 and §1.8).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "mode", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum FlatFitness {
@@ -38,7 +38,7 @@ pub enum FlatFitness {
     },
 }
 
-/// Box bounds lower ≤ x ≤ upper, handled by pycma's BoundTransform (optimizers.md §1.5).
+/// Box bounds lower ≤ x ≤ upper, handled by pycma's BoundTransform (docs/CMAES.md §1.5).
 ///
 /// Each vector has either one entry (used for every coordinate) or one entry per
 /// coordinate. Infinite entries are allowed and leave that side unbounded.
@@ -181,7 +181,7 @@ impl Default for CmaesConfig {
             ftarget: None,
             max_evaluations: None,
             max_iterations: None,
-            // The thresholds below are pycma 4.6 defaults (optimizers.md §1.6).
+            // The thresholds below are pycma 4.6 defaults (docs/CMAES.md §1.6).
             tolfun: 1e-11,
             tolfunhist: 1e-12,
             tolx: 1e-11,

@@ -6,7 +6,7 @@
 //! parity tests hold to pycma's measured baseline), `Tutorial` uses Table 1 of the tutorial.
 //! Everything is `f64`; the covariance is decomposed with nalgebra's `SymmetricEigen`.
 //!
-//! # One generation g → g+1 (optimizers.md §1.3)
+//! # One generation g → g+1 (docs/CMAES.md §1.3)
 //!
 //! State: mean m, step size σ, covariance C = B D² Bᵀ (B orthonormal, D = diag of axis
 //! lengths, eigenvalues ascending), paths p_σ, p_c, a diagonal scaling s (pycma's
@@ -27,7 +27,7 @@
 //!    C ← (1 − c_1a − c_μ Σ_j w_j) C + c_1 p_c p_cᵀ + c_μ Σ_i w°_i y_{i:λ} y_{i:λ}ᵀ.
 //! 8. Step size (eq. 44): σ ← σ exp(clip((c_σ/d_σ)(‖p_σ‖/E‖N(0,I)‖ − 1), ±1)) (pycma clips,
 //!    the tutorial does not).
-//! 9. Flat fitness (optimizers.md §1.6): with [`FlatFitness::WidenSigma`], σ ← σ exp(0.2 + c_σ/d_σ)
+//! 9. Flat fitness (docs/CMAES.md §1.6): with [`FlatFitness::WidenSigma`], σ ← σ exp(0.2 + c_σ/d_σ)
 //!    when f_{1:λ} = f_{⌈0.7λ⌉:λ}.
 //! 10. With bounds, each coordinate std σ s_i √C_ii is capped at `max_std_bound_fraction`
 //!     (ub_i − lb_i) by shrinking s_i (pycma `_stds_into_limits`).

@@ -1,4 +1,4 @@
-//! Strategy parameters derived from n, λ and the preset (optimizers.md §1.2 and §1.4).
+//! Strategy parameters derived from n, λ and the preset (docs/CMAES.md §1.2 and §1.4).
 
 use serde::{Deserialize, Serialize};
 
@@ -265,7 +265,7 @@ mod tests {
         for (w, e) in p.weights[4..].iter().zip(neg) {
             assert!(close(*w, e, 1e-5), "{w} vs {e}");
         }
-        // Zero decay: c_1 + c_μ Σ w = 0 (optimizers.md §1.3 step 6).
+        // Zero decay: c_1 + c_μ Σ w = 0 (docs/CMAES.md §1.3 step 6).
         let sum: f64 = p.weights.iter().sum();
         assert!((p.c1 + p.cmu * sum).abs() < 1e-15);
         let p10 = StrategyParameters::new(10, 10, Preset::Pycma, true);

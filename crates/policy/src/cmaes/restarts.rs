@@ -1,4 +1,4 @@
-//! IPOP restarts (Auger & Hansen 2005, optimizers.md §1.7) around [`Cmaes`].
+//! IPOP restarts (Auger & Hansen 2005, docs/CMAES.md §1.7) around [`Cmaes`].
 
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};

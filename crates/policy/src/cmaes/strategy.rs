@@ -709,7 +709,7 @@ impl Cmaes {
         }
     }
 
-    /// Evaluates the termination criteria of optimizers.md §1.6 in pycma's order.
+    /// Evaluates the termination criteria of docs/CMAES.md §1.6 in pycma's order.
     fn update_stop_reasons(&mut self, sorted_costs: &[f64]) {
         let n = self.dimension();
         let cfg = &self.config;

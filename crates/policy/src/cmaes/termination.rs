@@ -1,4 +1,4 @@
-//! Termination criteria of pycma's `_CMAStopDict._update` (optimizers.md §1.6).
+//! Termination criteria of pycma's `_CMAStopDict._update` (docs/CMAES.md §1.6).
 
 use serde::{Deserialize, Serialize};
 

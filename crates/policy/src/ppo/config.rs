@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 pub const OBS_DIM: usize = crate::OBSERVATION_DIM;
 /// Width of the action (gx, gy, rx, ry, normalised).
 pub const ACT_DIM: usize = crate::ACTION_DIM;
-/// Width of each hidden layer (reference.md §11: `fcnet_hiddens = [50, 50]`).
+/// Width of each hidden layer (docs/REFERENCE.md §11: `fcnet_hiddens = [50, 50]`).
 pub const HIDDEN: usize = 50;
-/// Floor of the advantage standard deviation in the batch standardisation (RLlib's 1e-4, optimizers.md §3.5).
+/// Floor of the advantage standard deviation in the batch standardisation (RLlib's 1e-4, docs/NETWORKS.md §3.5).
 pub const ADVANTAGE_STD_FLOOR: f64 = 1e-4;
 
 /// How the log-standard-deviation is produced.
@@ -18,7 +18,7 @@ pub const ADVANTAGE_STD_FLOOR: f64 = 1e-4;
 pub enum LogStd {
     /// Four extra outputs of the actor's last layer (RLlib `free_log_std = False`, the paper).
     StateDependent,
-    /// A free, state-independent vector (CleanRL / SB3, optimizers.md §3.6).
+    /// A free, state-independent vector (CleanRL / SB3, docs/NETWORKS.md §3.6).
     Free,
 }
 
@@ -28,7 +28,7 @@ pub enum LogStd {
 pub enum Squash {
     /// `clip(u, −1, 1)`; log-probabilities on the unclipped `u` (RLlib, the paper).
     Clip,
-    /// `tanh(u)` (optimizers.md §3.5 item 3).
+    /// `tanh(u)` (docs/NETWORKS.md §3.5 item 3).
     Tanh,
 }
 
@@ -46,9 +46,9 @@ impl Squash {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
-    /// The reference's RLlib settings (reference.md §11).
+    /// The reference's RLlib settings (docs/REFERENCE.md §11).
     Paper,
-    /// optimizers.md §3.6: the paper's schedule with tanh, a free log-std from log 0.5, critic on scaled rewards.
+    /// docs/NETWORKS.md §3.6: the paper's schedule with tanh, a free log-std from log 0.5, critic on scaled rewards.
     Tuned,
 }
 
@@ -121,7 +121,7 @@ impl Default for PpoConfig {
 impl PpoConfig {
     /// The hyperparameters of a preset.
     pub fn preset(preset: Preset) -> PpoConfig {
-        // reference.md §11: RLlib 1.x PPO defaults plus learn.py's overrides.
+        // docs/REFERENCE.md §11: RLlib 1.x PPO defaults plus learn.py's overrides.
         let paper = PpoConfig {
             rollouts_per_iteration: 32,
             epochs: 50,
@@ -144,7 +144,7 @@ impl PpoConfig {
         };
         match preset {
             Preset::Paper => paper,
-            // optimizers.md §3.6 "Recommended PPO defaults" with the scaled-reward critic.
+            // docs/NETWORKS.md §3.6 "Recommended PPO defaults" with the scaled-reward critic.
             Preset::Tuned => PpoConfig {
                 value_clip: None,
                 scale_rewards: true,

@@ -118,7 +118,7 @@ pub(super) struct HeadGradients {
     pub(super) g_value: Vec<f32>,
 }
 
-/// The PPO loss of a minibatch (optimizers.md §3.4) from the network outputs, with its gradient:
+/// The PPO loss of a minibatch (docs/NETWORKS.md §3.4) from the network outputs, with its gradient:
 /// `L = (1/B) Σ_i [−min(ρ_i Â_i, clip(ρ_i, 1±ε) Â_i) + β KL_i + c_v ℓ_i]`, `ρ = exp(log π(u) − log π_old(u))`.
 pub(super) fn head_gradients(
     mu: &[Vec<f32>],

@@ -1,13 +1,13 @@
-//! PPO for one-step episodes (optimizers.md §3, reference.md §11) on candle.
+//! PPO for one-step episodes (docs/NETWORKS.md §3, docs/REFERENCE.md §11) on candle.
 //!
 //! An episode is (s, a, r): the pose observation, one action, its reward. So the return is r, the GAE advantage
-//! is exactly `A = r − V(s)` for any γ, λ, and the critic's target is r (optimizers.md §3.4).
+//! is exactly `A = r − V(s)` for any γ, λ, and the critic's target is r (docs/NETWORKS.md §3.4).
 //!
 //! - Actor: 12 → 50 → 50 (tanh) → 4 means, plus the log-std either as 4 more outputs of the last layer
 //!   ([`LogStd::StateDependent`], RLlib's default that the paper ran) or as a free vector ([`LogStd::Free`]).
 //! - Actions: `u ~ N(μ, σ)`; the environment gets `clip(u, −1, 1)` ([`Squash::Clip`], the paper) or `tanh(u)`
 //!   ([`Squash::Tanh`]). The pre-squash `u` is stored, so the tanh Jacobian cancels in the probability ratio
-//!   (optimizers.md §3.5 item 3) and the loss uses the Gaussian log-density of `u`.
+//!   (docs/NETWORKS.md §3.5 item 3) and the loss uses the Gaussian log-density of `u`.
 //! - Critic: a separate 12 → 50 → 50 (tanh) → 1 network, fit to r (optionally with RLlib's value clip) or to
 //!   r / running-std(r).
 //! - Loss per minibatch: `−mean(min(ρÂ, clip(ρ, 1−ε, 1+ε)Â)) + β·mean(KL(old‖new)) + c_v·mean(value loss)`,

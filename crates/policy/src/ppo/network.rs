@@ -63,7 +63,7 @@ impl Tower {
                 bias: var(&bias, &[sizes[k + 1]])?,
             })
         }
-        // RLlib fcnet: hidden layers normc(1.0), output layers normc(0.01) (optimizers.md §3.1).
+        // RLlib fcnet: hidden layers normc(1.0), output layers normc(0.01) (docs/NETWORKS.md §3.1).
         Ok(Tower {
             layers: [
                 mk(rng, &sizes, 0, 1.0, vec![0.0; HIDDEN])?,
@@ -217,7 +217,7 @@ impl Actor {
             .collect())
     }
 
-    /// The deterministic action: the squashed mean (optimizers.md §3.5 item 10).
+    /// The deterministic action: the squashed mean (docs/NETWORKS.md §3.5 item 10).
     pub fn mean_action(&self, observation: &[f32; OBS_DIM]) -> Result<[f32; ACT_DIM], PpoError> {
         let (mu, _) = self.distribution(std::slice::from_ref(observation))?[0];
         Ok(mu.map(|m| self.squash.apply(m)))

@@ -293,7 +293,7 @@ impl Ppo {
             .map(f64::from)
             .collect();
         let targets: Vec<f64> = rewards.iter().map(|r| r / scale).collect();
-        // One-step episodes: A = r − V(s) (optimizers.md §3.4), standardised over the batch (§3.5 item 1).
+        // One-step episodes: A = r − V(s) (docs/NETWORKS.md §3.4), standardised over the batch (§3.5 item 1).
         let adv_raw: Vec<f64> = targets.iter().zip(&v_old).map(|(t, v)| t - v).collect();
         let (am, asd) = mean_std(&adv_raw);
         let adv: Vec<f64> = adv_raw

@@ -4,11 +4,11 @@
 use tiny_skia::Pixmap;
 
 use super::canvas::{self, INK, Rgb};
+use super::picture::{BLANKET_OPACITY, IMAGE_WIDTH_PX, PointState, RolloutPicture};
 use super::top_view::{
     ARROW, BLANKET_EDGE, BLANKET_HIGH, BLANKET_LOW, BODY, BODY_EDGE, EARLIER_BLANKET_EDGE,
     MATTRESS, draw_point_marker,
 };
-use super::picture::{BLANKET_OPACITY, IMAGE_WIDTH_PX, PointState, RolloutPicture};
 
 /// Secondary text (explanations under the legend).
 const NOTE: Rgb = Rgb(0x55, 0x58, 0x5E);

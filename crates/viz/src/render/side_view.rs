@@ -5,11 +5,11 @@ use glam::Vec3;
 use tiny_skia::{Pixmap, PixmapPaint, Transform};
 
 use super::canvas::{self, Rgb};
+use super::picture::{BLANKET_OPACITY, RenderError, RolloutPicture};
 use super::top_view::{
     BLANKET_EDGE, BLANKET_HIGH, BLANKET_LOW, BODY, BODY_EDGE, EARLIER_BLANKET_EDGE, FLOOR,
     MATTRESS, MATTRESS_EDGE, back_to_front, lambert_factor, new_pixmap,
 };
-use super::picture::{BLANKET_OPACITY, RenderError, RolloutPicture};
 
 /// Mattress thickness drawn under its top, metres (the workspace mattress spans z in
 /// [0.43, 0.58]); below it the bed frame reaches the floor.
