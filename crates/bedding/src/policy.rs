@@ -207,6 +207,8 @@ impl Policy for Oracle {
 
 /// A model file of either learner.
 #[derive(Clone, Debug)]
+// One value per loaded file, moved once into its policy: boxing the larger variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum ModelFile {
     /// A supervised MLP (`bedding-mlp`).
     Mlp(Model),

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use task::{PoseMode, SceneSpec};
 
-use super::{CollectFailure, CollectSummary, GenerationReport, Limit, Plan, Shard, collect};
+use super::plan::{Limit, Plan, Shard};
+use super::protocol::{CollectFailure, CollectSummary, GenerationReport, collect};
 use crate::config::Config;
 use crate::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, CollectFile, Header};
 use crate::stop::StopToken;
