@@ -10,7 +10,7 @@
 //! generation the pose stops ([`PoseStop`]) when, in this order,
 //! 1. any candidate of the generation reached reward ≥ [`CollectConfig::reward_threshold`];
 //! 2. the pose has used ≥ [`CollectConfig::max_rollouts_per_pose`] rollouts (whole generations: 300 → 304 at λ = 8);
-//! 3. CMA-ES stops by itself (pycma criteria, [`Cmaes::stop`]).
+//! 3. CMA-ES stops by itself (pycma criteria, [`policy::cmaes::Cmaes::stop`]).
 //!
 //! The CMA-ES random stream of pose k is ChaCha8 seeded with the pose seed on stream [`STREAM_CMAES`] (the scene
 //! uses its own streams of the same seed, [`task::seeds`]), so a pose's records depend only on (S, k, configuration), never on the

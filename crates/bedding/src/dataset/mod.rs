@@ -1,5 +1,5 @@
 //! Collection files (JSON Lines: one [`Header`] line, then one [`RolloutRecord`] line per rollout): the records
-//! ([`records`]) and the file side ([`file`]: create, resume with torn-line repair, append a generation at a time,
+//! ([`records`]) and the file side ([`mod@file`]: create, resume with torn-line repair, append a generation at a time,
 //! lock, and the one reader every command uses).
 
 pub mod file;
