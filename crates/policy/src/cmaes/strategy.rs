@@ -1,4 +1,4 @@
-//! The CMA-ES state and one generation of ask/tell (the algorithm the module documentation of [`super`]
+//! The CMA-ES state and one generation of ask/tell (the algorithm the module documentation of `cmaes`
 //! describes step by step, Hansen's tutorial equations cited at the lines).
 
 use super::bounds::BoxTransform;

@@ -19,9 +19,9 @@
 //! shuffles come from ChaCha8 streams derived from (seed, iteration). So results are bit-identical for any
 //! thread count, and a run resumed from a checkpoint continues exactly as an uninterrupted one.
 //!
-//! Files: [`config`] (presets, settings, errors), [`gaussian`] (log-density, KL), [`network`] (actor, critic),
-//! [`loss`] (clipped surrogate, value loss and their gradients), [`adam`] (the optimiser), [`stats`] (batch
-//! statistics), [`trainer`] (the iteration loop), [`checkpoint`] (resume state).
+//! Files: `config` (presets, settings, errors), `gaussian` (log-density, KL), `network` (actor, critic),
+//! `loss` (clipped surrogate, value loss and their gradients), `adam` (the optimiser), `stats` (batch
+//! statistics), `trainer` (the iteration loop), `checkpoint` (resume state).
 
 mod adam;
 mod checkpoint;
