@@ -78,7 +78,7 @@ def test_train_reports_every_epoch(models):
     _, b, run = models
     assert [e["epoch"] for e in run["epochs"]] == [1, 2, 3]
     assert run["report"]["model"] == str(b)
-    assert run["report"]["target"] == "legs"
+    assert run["report"]["target"] == "lower-legs"  # the alias resolves to the canonical name
 
 
 def test_evaluate_returns_the_report_of_the_cli(bedding_bin: Path, models):
