@@ -1,15 +1,15 @@
 //! PPO model files: the actor of a [`Ppo`] run as one `.safetensors` file (tensors `actor.{0,2,4}.{weight,bias}`
 //! `[out, in]`, plus `actor.log_std` for a free log-std) with [`PpoModelMetadata`] JSON in the header's
-//! `__metadata__` map under [`crate::model::METADATA_KEY`]. No I/O: the caller reads and writes the bytes.
-
-use std::collections::HashMap;
+//! `__metadata__` map under [`METADATA_KEY`](crate::model_codec::METADATA_KEY), through the one codec ([`crate::model_codec`]). No I/O: the caller
+//! reads and writes the bytes.
 
 use human::Target;
 use policy::ppo::{Actor, Ppo, PpoConfig, PpoError, Preset};
 use rand::Rng;
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 use task::{Action, Observation};
+
+use crate::model_codec::{CodecError, Container, TensorRef};
 
 /// The `format` field of a PPO model file's metadata.
 pub const PPO_MODEL_FORMAT: &str = "bedding-ppo";
@@ -103,42 +103,23 @@ impl PpoModel {
     /// The file's bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>, PpoError> {
         let named = self.actor.named()?;
-        let bytes: Vec<Vec<u8>> = named
+        let tensors: Vec<TensorRef<'_>> = named
             .iter()
-            .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
-            .collect();
-        let views = named
-            .iter()
-            .zip(&bytes)
-            .map(|((name, shape, _), b)| {
-                TensorView::new(Dtype::F32, shape.clone(), b)
-                    .map(|v| (name.clone(), v))
-                    .map_err(|e| PpoError::Format(format!("{e:?}")))
+            .map(|(name, shape, values)| TensorRef {
+                name,
+                shape,
+                values,
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect();
         let json =
             serde_json::to_string(&self.metadata).map_err(|e| PpoError::Format(e.to_string()))?;
-        let info = Some(HashMap::from([(
-            crate::model::METADATA_KEY.to_string(),
-            json,
-        )]));
-        safetensors::tensor::serialize(views, &info).map_err(|e| PpoError::Format(format!("{e:?}")))
+        crate::model_codec::encode(&tensors, json).map_err(format_error)
     }
 
     /// Parses and checks a PPO model file.
     pub fn from_bytes(bytes: &[u8]) -> Result<PpoModel, PpoError> {
-        let (_, header) = SafeTensors::read_metadata(bytes)
-            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
-        let text = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(crate::model::METADATA_KEY))
-            .ok_or_else(|| {
-                PpoError::Format(
-                    "no \"bedding\" entry in __metadata__ (not a bedding model)".into(),
-                )
-            })?;
-        let metadata: PpoModelMetadata = serde_json::from_str(text)
+        let container = Container::parse(bytes).map_err(format_error)?;
+        let metadata: PpoModelMetadata = serde_json::from_str(container.metadata_json())
             .map_err(|e| PpoError::Format(format!("ppo model metadata: {e}")))?;
         if metadata.format != PPO_MODEL_FORMAT
             || metadata.format_version != PPO_MODEL_FORMAT_VERSION
@@ -149,38 +130,17 @@ impl PpoModel {
             )));
         }
         metadata.config.validate()?;
-        let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| PpoError::Format(format!("not a safetensors file: {e:?}")))?;
-        let mut map = HashMap::new();
-        for (name, view) in st.tensors() {
-            if view.dtype() != Dtype::F32 {
-                return Err(PpoError::Format(format!(
-                    "tensor {name} is {:?}, expected F32",
-                    view.dtype()
-                )));
-            }
-            let v: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
-            map.insert(name, (view.shape().to_vec(), v));
-        }
+        let map = container.all_tensors().map_err(format_error)?;
         let actor = Actor::from_named(metadata.config.log_std, metadata.config.squash, &map)?;
         Ok(PpoModel { actor, metadata })
     }
 
     /// Whether `bytes` carry a PPO model's metadata (so a loader can pick the format).
     pub fn is_ppo_file(bytes: &[u8]) -> bool {
-        SafeTensors::read_metadata(bytes)
-            .ok()
-            .and_then(|(_, h)| {
-                h.metadata()
-                    .as_ref()
-                    .and_then(|m| m.get(crate::model::METADATA_KEY))
-                    .cloned()
-            })
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .is_some_and(|v| v.get("format").and_then(|f| f.as_str()) == Some(PPO_MODEL_FORMAT))
+        crate::model_codec::metadata_format(bytes).as_deref() == Some(PPO_MODEL_FORMAT)
     }
+}
+
+fn format_error(e: CodecError) -> PpoError {
+    PpoError::Format(e.to_string())
 }

@@ -1,9 +1,7 @@
 //! Model files: bitwise round trip, PyTorch-compatible layout, and refusal of every kind of damaged or foreign file.
 
-use bedding::model::{
-    DataProvenance, METADATA_KEY, MODEL_FORMAT_VERSION, Model, ModelMetadata, ObservationError,
-    check_observation, parse_observation,
-};
+use bedding::model::{DataProvenance, MODEL_FORMAT_VERSION, Model, ModelMetadata};
+use bedding::model_codec::METADATA_KEY;
 use human::Target;
 use policy::mlp::{InputNormalisation, Mlp};
 use policy::supervised::TrainConfig;
@@ -313,56 +311,6 @@ fn metadata_that_does_not_describe_the_network_is_refused() {
     );
 }
 
-#[test]
-fn observations_are_checked_for_count_finiteness_and_range() {
-    let good = "0.08,0.25,3.09,-0.12,0.24,-2.99,0.28,-0.34,2.69,-0.3,-0.3,-2.7";
-    assert_eq!(parse_observation(good).unwrap(), observation());
-    assert_eq!(
-        parse_observation(" 0.08, 0.25,3.09,-0.12,0.24,-2.99,0.28,-0.34,2.69,-0.3,-0.3,-2.7 ")
-            .unwrap(),
-        observation()
-    );
-    assert_eq!(
-        parse_observation("1,2,3"),
-        Err(ObservationError::WrongCount(3))
-    );
-    assert_eq!(parse_observation(""), Err(ObservationError::WrongCount(0)));
-    assert!(matches!(
-        parse_observation(&good.replacen("0.25", "abc", 1)),
-        Err(ObservationError::NotANumber { index: 1, .. })
-    ));
-    assert!(matches!(
-        parse_observation(&good.replacen("3.09", "NaN", 1)),
-        Err(ObservationError::NonFinite { index: 2, .. })
-    ));
-    assert!(matches!(
-        parse_observation(&good.replacen("0.28", "inf", 1)),
-        Err(ObservationError::NonFinite { index: 6, .. })
-    ));
-    let e = parse_observation(&good.replacen("0.08", "1.5", 1))
-        .unwrap_err()
-        .to_string();
-    assert_eq!(
-        e,
-        "component 0 (right_knee_x_m) is 1.5, outside [-1, 1] m: far outside the bed"
-    );
-    assert!(matches!(
-        parse_observation(&good.replacen("0.25", "-1.7", 1)),
-        Err(ObservationError::OutOfRange { index: 1, .. })
-    ));
-    let e = parse_observation(&good.replacen("3.09", "3.2", 1))
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("right_shin_yaw_rad") && e.contains("a yaw is in (-pi, pi]"),
-        "{e}"
-    );
-    // The tolerance admits a yaw a hair beyond pi.
-    let mut v = observation().0;
-    v[2] = std::f32::consts::PI + 0.005;
-    assert!(check_observation(&v).is_ok());
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
@@ -382,9 +330,38 @@ proptest! {
             prop_assert!(a.iter().all(|v| v.is_finite()));
         }
     }
+}
 
-    #[test]
-    fn arbitrary_observation_text_never_panics(text in ".{0,200}") {
-        let _ = parse_observation(&text);
+/// The committed model files of docs/results (both learners) decode and re-encode to their very bytes: the one
+/// codec writes what the two codecs it replaced wrote.
+#[test]
+fn committed_model_files_reencode_to_their_bytes() {
+    let results = std::path::PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR"),
+    )
+    .join("../../docs/results");
+    let mut checked = 0;
+    for target in std::fs::read_dir(&results).unwrap() {
+        let dir = target.unwrap().path();
+        if !dir.is_dir() {
+            continue;
+        }
+        for name in [
+            "model.safetensors",
+            "ppo-paper.safetensors",
+            "ppo-tuned.safetensors",
+        ] {
+            let path = dir.join(name);
+            let Ok(bytes) = std::fs::read(&path) else {
+                continue;
+            };
+            let again = match bedding::policy::ModelFile::from_bytes(&bytes).unwrap() {
+                bedding::policy::ModelFile::Mlp(m) => m.to_bytes().unwrap(),
+                bedding::policy::ModelFile::Ppo(m) => m.to_bytes().unwrap(),
+            };
+            assert!(again == bytes, "{} re-encodes differently", path.display());
+            checked += 1;
+        }
     }
+    assert_eq!(checked, 18, "six targets x three model files");
 }

@@ -38,7 +38,7 @@ fn act_gives_the_grasp_and_release_in_metres() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let action = model
-        .act(&bedding::model::parse_observation(OBS).unwrap())
+        .act(&bedding::observation::parse_observation(OBS).unwrap())
         .unwrap()
         .unit();
     let got: Vec<f32> = serde_json::from_value(v["action"].clone()).unwrap();

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use bedding::config::Config;
-use bedding::model::parse_observation;
+use bedding::observation::parse_observation;
 use bedding::policy::{LoadOptions, load_policy};
 use serde_json::json;
 
@@ -46,7 +46,7 @@ pub(crate) fn load(
     target: Option<&str>,
     sample: bool,
 ) -> Result<Box<dyn bedding::policy::Policy>> {
-    let target = target.map(super::parse_target).transpose()?;
+    let target = target.map(bedding::messages::parse_target).transpose()?;
     load_policy(path, LoadOptions { target, sample }).map_err(load_error)
 }
 
