@@ -17,7 +17,7 @@ use std::path::Path;
 use human::Target;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use task::{Action, Counts, Metrics, Observation, Outcome, Reward, Scene, rollout};
+use task::{Action, Counts, Metrics, Observation, Outcome, OutcomeKind, Reward, Scene, rollout};
 
 use crate::collect::{CollectConfig, PoseRun};
 use crate::dataset::RolloutRecord;
@@ -199,7 +199,7 @@ impl Policy for Oracle {
             metrics: Metrics::from_counts(&b.counts),
             counts: b.counts,
             clipped: b.clipped,
-            diverged: b.outcome == "diverged",
+            diverged: b.outcome == OutcomeKind::Diverged,
             rollouts: run.summary().rollouts,
         })
     }

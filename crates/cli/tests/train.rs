@@ -62,7 +62,7 @@ fn write_data(path: &Path, poses: u64) {
                 },
                 counts: Counts::default(),
                 f1: 0.5,
-                outcome: "completed".into(),
+                outcome: task::OutcomeKind::Completed,
                 diverged_step: None,
                 clipped: false,
             };

@@ -149,10 +149,7 @@ impl PyRollout {
     /// Whether the rollout ran to the end ("completed") or blew up ("diverged").
     #[getter]
     fn outcome(&self) -> &'static str {
-        match self.result.outcome {
-            Outcome::Completed => "completed",
-            Outcome::Diverged { .. } => "diverged",
-        }
+        self.result.outcome.kind().as_str()
     }
 
     /// The blanket's vertices after the rollout, metres (V x 3 float32).

@@ -35,8 +35,8 @@ pub use error::ConfigError;
 pub use observation::{OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 pub use reward::{Counts, Metrics, Normalisation, Reward, RewardConfig};
 pub use rollout::{
-    Outcome, Phase, PhaseSteps, Rollout, StepView, move_schedule, nearest_vertices, rollout,
-    rollout_observed,
+    Outcome, OutcomeKind, Phase, PhaseSteps, Rollout, StepView, move_schedule, nearest_vertices,
+    rollout, rollout_observed,
 };
 pub use scene::{BlanketPose, PoseMode, Scene, SceneError, SceneSpec, rms_speed_m_s};
 pub use seeds::{STREAM_BLANKET, STREAM_BODY, STREAM_DROP_JITTER, STREAM_POSE};

@@ -50,6 +50,37 @@ pub enum Outcome {
     },
 }
 
+impl Outcome {
+    /// Which way it ended, without the details.
+    pub fn kind(&self) -> OutcomeKind {
+        match self {
+            Outcome::Completed => OutcomeKind::Completed,
+            Outcome::Diverged { .. } => OutcomeKind::Diverged,
+        }
+    }
+}
+
+/// Which way a rollout ended: what a collection record keeps of an [`Outcome`] (serialised `completed` /
+/// `diverged`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutcomeKind {
+    /// The whole schedule ran.
+    Completed,
+    /// The simulation blew up.
+    Diverged,
+}
+
+impl OutcomeKind {
+    /// `completed` or `diverged`, as in the files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OutcomeKind::Completed => "completed",
+            OutcomeKind::Diverged => "diverged",
+        }
+    }
+}
+
 /// Control steps spent in each phase.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PhaseSteps {

@@ -7,7 +7,7 @@
 
 use human::Target;
 use serde::{Deserialize, Serialize};
-use task::{Counts, Reward, Rollout};
+use task::{Counts, OutcomeKind, Reward, Rollout};
 
 use crate::collect::plan::{Limit, Plan, Shard};
 
@@ -110,8 +110,8 @@ pub struct RolloutRecord {
     pub counts: Counts,
     /// F1 of the rollout.
     pub f1: f32,
-    /// `completed` or `diverged`.
-    pub outcome: String,
+    /// How the rollout ended (`completed` or `diverged` in the file).
+    pub outcome: OutcomeKind,
     /// Control step of the divergence, when diverged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diverged_step: Option<u32>,
@@ -130,9 +130,9 @@ impl RolloutRecord {
         observation: [f32; 12],
         r: &Rollout,
     ) -> RolloutRecord {
-        let (outcome, diverged_step) = match &r.outcome {
-            task::Outcome::Completed => ("completed".to_string(), None),
-            task::Outcome::Diverged { step, .. } => ("diverged".to_string(), Some(*step)),
+        let diverged_step = match &r.outcome {
+            task::Outcome::Completed => None,
+            task::Outcome::Diverged { step, .. } => Some(*step),
         };
         RolloutRecord {
             pose,
@@ -145,7 +145,7 @@ impl RolloutRecord {
             reward: r.reward,
             counts: r.counts,
             f1: r.metrics.f1,
-            outcome,
+            outcome: r.outcome.kind(),
             diverged_step,
             clipped: r.clipped,
         }

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use policy::supervised::{EpochLog, Pair, TrainConfig, TrainStreams, Trained, train};
+use task::OutcomeKind;
 
 use crate::dataset::{RolloutRecord, fnv1a_hex, read_complete};
 use crate::model::{DataProvenance, Model, ModelMetadata};
@@ -18,7 +19,7 @@ use crate::stop::StopToken;
 pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: bool) -> Vec<Pair> {
     let kept = records
         .iter()
-        .filter(|r| r.outcome == "completed" && r.reward.total > min_reward)
+        .filter(|r| r.outcome == OutcomeKind::Completed && r.reward.total > min_reward)
         .map(|r| Pair {
             pose: r.pose,
             observation: r.observation,

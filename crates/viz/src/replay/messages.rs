@@ -185,7 +185,7 @@ pub(crate) fn phase_name(phase: Phase) -> &'static str {
 /// How the rollout ended, in words.
 pub(crate) fn outcome_text(outcome: &Outcome) -> String {
     match outcome {
-        Outcome::Completed => "completed".into(),
+        Outcome::Completed => outcome.kind().as_str().into(),
         Outcome::Diverged {
             step,
             phase,
