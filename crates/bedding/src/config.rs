@@ -127,7 +127,12 @@ mod tests {
 
     #[test]
     fn assets_default_toml_matches_the_built_in_defaults() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/default.toml");
+        // The package directory at run time (cargo test sets it), not at compile time: a target directory shared
+        // by two checkouts may hold a test binary compiled in the other one.
+        let path = format!(
+            "{}/../../assets/default.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR")
+        );
         let on_disk = std::fs::read_to_string(path).expect("assets/default.toml exists");
         assert_eq!(
             on_disk,

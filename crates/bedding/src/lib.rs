@@ -4,12 +4,15 @@
 //! - [`dataset`]: collection files: records, and the file side (append a generation at a time, lock, resume with
 //!   torn-line repair, the one reader).
 //! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable.
-//! - [`model`], [`ppo_model`]: the model files of the two learners.
+//! - [`model`], [`ppo_model`]: the model files of the two learners, both through [`model_codec`], the one
+//!   safetensors codec.
+//! - [`observation`]: an observation typed by a user or read from a robot, parsed and checked.
 //! - [`policy`]: the [`policy::Policy`] trait (MLP, PPO, random, oracle) and the one loader of model files.
 //! - [`train`]: the supervised training and the checkpointed PPO loop with its resume rule.
 //! - [`evaluate`]: seeded evaluation of a policy over fresh poses.
 //! - [`pipeline`]: the paper's whole reproduction (collect, train, PPO, evaluate, pictures) per target.
 //! - [`report`]: its reports, `RESULTS.md` and `results.json`.
+//! - [`messages`]: the one-line messages both front ends give for refused input, in the command line's words.
 //! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices).
 //! - [`stop`]: the stop token long loops poll between their steps.
 //!
@@ -24,7 +27,10 @@ pub mod config;
 pub mod dataset;
 pub mod evaluate;
 pub mod io;
+pub mod messages;
 pub mod model;
+pub mod model_codec;
+pub mod observation;
 pub mod pipeline;
 pub mod policy;
 pub mod ppo_model;

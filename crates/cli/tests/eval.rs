@@ -193,3 +193,62 @@ fn eval_refuses_bad_models_and_flags_in_one_line() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_live_view_streams_episodes_without_changing_the_report() {
+    let d = dir("live");
+    let c = cheap_config(&d);
+    let c = c.to_str().unwrap();
+    let plain = [
+        "eval",
+        "--config",
+        c,
+        "--policy",
+        "random",
+        "--episodes",
+        "3",
+        "--seed",
+        "4",
+        "--json",
+    ];
+    let mut live = plain.to_vec();
+    // Port 0: a free port; no client connects, so --live-wait 0 starts at once.
+    live.extend(["--live", "127.0.0.1:0", "--live-wait", "0"]);
+    let out = bedding(&live);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("live view on ws://127.0.0.1:"), "{stderr}");
+    let streamed: u32 = stderr
+        .split("live view: streamed ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no streamed count in {stderr}"));
+    assert!((1..=3).contains(&streamed), "{stderr}");
+    let mut with_live: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    with_live.as_object_mut().unwrap().remove("timing");
+    assert_eq!(with_live, report(&plain));
+    let bad = bedding(&[
+        "eval",
+        "--config",
+        c,
+        "--policy",
+        "random",
+        "--episodes",
+        "1",
+        "--live",
+        "nowhere",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr)
+            .contains("--live: expected HOST:PORT, got \"nowhere\""),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -101,7 +101,7 @@ fn record(pose: u64, candidate: u32) -> RolloutRecord {
         },
         counts: Counts::default(),
         f1: 0.5,
-        outcome: "completed".into(),
+        outcome: task::OutcomeKind::Completed,
         diverged_step: None,
         clipped: false,
     }
@@ -183,7 +183,7 @@ fn model_nan_weight() -> Vec<u8> {
 /// A model file whose bedding metadata claims another format version.
 fn model_other_version() -> Vec<u8> {
     let (mut header, data) = split_safetensors(&model_bytes());
-    let key = bedding::model::METADATA_KEY;
+    let key = bedding::model_codec::METADATA_KEY;
     let mut meta: serde_json::Value =
         serde_json::from_str(header["__metadata__"][key].as_str().unwrap()).unwrap();
     meta["format_version"] = serde_json::json!(7);
@@ -723,12 +723,15 @@ fn every_bad_input_is_one_line_exit_2_and_leaves_no_file_and_the_table_is_curren
         }
         messages.push(message);
     }
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/RELIABILITY.md");
+    let path = format!(
+        "{}/../../docs/RELIABILITY.md",
+        std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR")
+    );
     let rendered = render(&cases, &messages);
     if std::env::var_os("UPDATE_RELIABILITY").is_some() {
-        std::fs::write(path, &rendered).unwrap();
+        std::fs::write(&path, &rendered).unwrap();
     } else {
-        let on_disk = std::fs::read_to_string(path).unwrap_or_default();
+        let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
         // Each case's exact message is the one its row of the committed table states.
         let rows: Vec<&str> = on_disk
             .lines()
@@ -819,7 +822,10 @@ fn an_unstable_configuration_is_reported_as_diverged_with_its_step_and_a_finite_
         let n = records.iter().filter(|r| r.pose == pose).count();
         assert!(n > 0 && n % 8 == 0 && n <= 16, "pose {pose}: {n} rollouts");
     }
-    let diverged: Vec<_> = records.iter().filter(|r| r.outcome == "diverged").collect();
+    let diverged: Vec<_> = records
+        .iter()
+        .filter(|r| r.outcome == task::OutcomeKind::Diverged)
+        .collect();
     assert!(!diverged.is_empty(), "some rollouts diverge");
     assert!(
         diverged

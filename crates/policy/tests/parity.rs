@@ -306,11 +306,11 @@ const PAPER_BASELINE: &[(&str, usize, f64)] = &[
 /// If the spec's TSV is reachable (../shared next to the repository), check that the
 /// constants above are copied from it.
 fn check_baseline_against_spec() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/spec/pycma-baseline.tsv"
+    let path = format!(
+        "{}/../../../shared/spec/pycma-baseline.tsv",
+        std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR")
     );
-    let Ok(text) = std::fs::read_to_string(path) else {
+    let Ok(text) = std::fs::read_to_string(&path) else {
         return;
     };
     for &(function, n, mode, successes, median, ert) in BASELINE {
@@ -413,11 +413,11 @@ fn paper_stats(runs: &[(f64, Option<f64>, Option<f64>)]) -> (usize, f64, usize, 
 
 /// pycma's 210-seed paper statistics from the fixture: (median best, reached 1e-2).
 fn pycma_paper_reference(function: &str) -> (f64, usize) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/pycma_paper_config.json"
+    let path = format!(
+        "{}/tests/fixtures/pycma_paper_config.json",
+        std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR")
     );
-    let text = std::fs::read_to_string(path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let entry = &json["functions"][function];
     assert_eq!(json["seeds"].as_u64().unwrap(), PAPER_SEEDS);

@@ -5,7 +5,6 @@ use numpy::{IntoPyArray, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use task::Scene;
 
-use crate::backend;
 use crate::errors::{catch, to_py};
 
 /// An `n x 3` float32 array from row-major data.
@@ -23,7 +22,7 @@ pub fn picture_array<'py>(
     rollout: Option<&task::Rollout>,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let (h, w, rgb) = py
-        .detach(|| catch(|| backend::picture_rgb(scene, rollout)))?
+        .detach(|| catch(|| bedding::pipeline::figures::rollout_picture_rgb(scene, rollout)))?
         .map_err(to_py)?;
     Ok(numpy::ndarray::Array3::from_shape_vec((h, w, 3), rgb)
         .expect("three bytes per pixel")

@@ -7,9 +7,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use bedding::config::Config;
 use bedding::policy::{LoadError, LoadOptions, ModelFile, Policy, PpoPolicy};
-use human::{PointClass, Target};
-use task::{Outcome, Rollout, Scene, TaskConfig};
-use viz::render::{PointState, RolloutPicture, render_rollout_png};
+use human::Target;
+use task::TaskConfig;
 
 /// The whole configuration of the program, as `bedding --config FILE` reads it.
 pub type Settings = Config;
@@ -79,115 +78,6 @@ pub fn task_config(settings: &Settings) -> TaskConfig {
     settings.task()
 }
 
-/// Parses a target name, alias or code 0-15 with the command line's message (`--target: ...`), as the command
-/// line's `parse_target` does.
-pub fn parse_target(text: &str) -> Result<Target> {
-    text.parse::<Target>()
-        .map_err(|e| anyhow::anyhow!("--target: {e}"))
-}
-
-fn point_state(class: PointClass, covered: bool) -> PointState {
-    match (class, covered) {
-        (PointClass::Head, false) => PointState::Head,
-        (PointClass::Head, true) => PointState::HeadCovered,
-        (PointClass::Target, false) => PointState::TargetUncovered,
-        (PointClass::Target, true) => PointState::TargetCovered,
-        (PointClass::NonTarget, false) => PointState::NonTargetUncovered,
-        (PointClass::NonTarget, true) => PointState::NonTargetCovered,
-    }
-}
-
-/// The before/after picture of `bedding sim --png` as a `height x width x 3` RGB buffer, row-major; with no
-/// rollout (after a reset), both halves show the settled scene and the caption says so.
-pub fn picture_rgb(scene: &Scene, rollout: Option<&Rollout>) -> Result<(usize, usize, Vec<u8>)> {
-    let before: Vec<[f32; 3]> = scene.cloth.positions.iter().map(|p| p.to_array()).collect();
-    let after: Vec<[f32; 3]> = match rollout {
-        Some(r) => r.cloth.positions.iter().map(|p| p.to_array()).collect(),
-        None => before.clone(),
-    };
-    let capsules: Vec<([f32; 3], [f32; 3], f32)> = scene
-        .body
-        .capsules()
-        .iter()
-        .map(|(_, c)| (c.segment.a.to_array(), c.segment.b.to_array(), c.radius))
-        .collect();
-    let points: Vec<[f32; 3]> = scene
-        .points
-        .positions
-        .iter()
-        .map(|p| p.to_array())
-        .collect();
-    let states = |covered: &[bool]| -> Vec<PointState> {
-        scene
-            .classes
-            .iter()
-            .zip(covered)
-            .map(|(&c, &v)| point_state(c, v))
-            .collect()
-    };
-    let states_before = states(&scene.covered);
-    let states_after = states(rollout.map_or(&scene.covered, |r| &r.covered));
-    let bed = &scene.config.bed;
-    let (grasp_m, release_m, title, caption) = match rollout {
-        Some(r) => (
-            r.grasped_vertex_m,
-            r.release_m,
-            format!(
-                "target: {}   seed {}   action {}",
-                scene.spec.target, scene.seed, r.action
-            ),
-            format!(
-                "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
-                r.reward.total,
-                r.reward.uncover_target,
-                r.reward.uncover_nontarget,
-                r.reward.cover_head,
-                r.reward.distance,
-                r.metrics.f1,
-                if matches!(r.outcome, Outcome::Completed) {
-                    ""
-                } else {
-                    "   DIVERGED"
-                }
-            ),
-        ),
-        None => (
-            [0.0, 0.0],
-            [0.0, 0.0],
-            format!(
-                "target: {}   seed {}   no action yet",
-                scene.spec.target, scene.seed
-            ),
-            "the settled scene (reset); step() takes the action".to_string(),
-        ),
-    };
-    let picture = RolloutPicture {
-        bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
-        mattress_top_z_m: bed.top_z_m,
-        triangles: scene.mesh.triangles(),
-        blanket_before: &before,
-        blanket_after: &after,
-        body_capsules: &capsules,
-        points: &points,
-        states_before: &states_before,
-        states_after: &states_after,
-        grasp_m,
-        release_m,
-        title,
-        caption,
-    };
-    let png = render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let pixmap = tiny_skia::Pixmap::decode_png(&png).context("decoding the rendered picture")?;
-    let (width, height) = (pixmap.width() as usize, pixmap.height() as usize);
-    // The picture is opaque (a filled background), so premultiplied RGBA is plain RGBA: drop the alpha.
-    let rgb: Vec<u8> = pixmap
-        .data()
-        .chunks_exact(4)
-        .flat_map(|px| [px[0], px[1], px[2]])
-        .collect();
-    Ok((height, width, rgb))
-}
-
 /// The one-line message of a model that cannot be loaded as asked, naming the flag (as `bedding act` words it).
 fn load_error(e: LoadError) -> anyhow::Error {
     match e {
@@ -205,7 +95,7 @@ pub fn load_model_policy(
     target: Option<&str>,
     sample: bool,
 ) -> Result<Box<dyn Policy>> {
-    let target = target.map(parse_target).transpose()?;
+    let target = target.map(bedding::messages::parse_target).transpose()?;
     bedding::policy::load_policy(path, LoadOptions { target, sample }).map_err(load_error)
 }
 
@@ -264,7 +154,7 @@ impl LoadedPolicy {
     /// The action for one observation (checked as `bedding act --obs` checks it): deterministic, or with
     /// `sample` a PPO draw from a ChaCha8 stream of `seed` (as `bedding --seed S act --sample`).
     pub fn act(&self, observation: &[f32], sample: bool, seed: u64) -> Result<task::Action> {
-        let observation = bedding::model::check_observation(observation)
+        let observation = bedding::observation::check_observation(observation)
             .map_err(|e| anyhow::anyhow!("--obs: {e}"))?;
         let policy = match (&self.sampling, sample) {
             (_, false) => &self.deterministic,

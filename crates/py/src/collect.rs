@@ -8,25 +8,9 @@ use bedding::collect::{CollectEnd, CollectJob, CollectProgress, Limit, Shard, co
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::backend;
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py};
 use crate::progress::Reporter;
-
-/// Parses `K/N` with 0 <= K < N (the message of `bedding collect --shard`).
-fn parse_shard(text: &str) -> anyhow::Result<Shard> {
-    let parse = || -> Option<Shard> {
-        let (k, n) = text.split_once('/')?;
-        Some(Shard {
-            index: k.trim().parse().ok()?,
-            count: n.trim().parse().ok()?,
-        })
-    };
-    match parse() {
-        Some(s) if s.count >= 1 && s.index < s.count => Ok(s),
-        _ => bail!("--shard: expected K/N with 0 <= K < N, got {text:?}"),
-    }
-}
 
 /// The flags of `bedding collect`, as the Python call passes them.
 struct CollectFlags {
@@ -43,10 +27,10 @@ struct CollectFlags {
 /// The job of the flags over `config`, as `bedding collect` builds it (same defaults and messages).
 fn job(mut config: bedding::config::Config, flags: CollectFlags) -> anyhow::Result<CollectJob> {
     if let Some(t) = &flags.target {
-        config.target = backend::parse_target(t)?;
+        config.target = bedding::messages::parse_target(t)?;
     }
     let shard = match &flags.shard {
-        Some(s) => parse_shard(s)?,
+        Some(s) => bedding::messages::parse_shard(s)?,
         None => Shard::WHOLE,
     };
     let limit = match (flags.poses, flags.rollouts) {

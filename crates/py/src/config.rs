@@ -82,7 +82,7 @@ impl PyConfig {
         let mut settings = self.settings.clone();
         if let Some(t) = target {
             let text = t.str()?.to_string();
-            let target = backend::parse_target(&text).map_err(to_py)?;
+            let target = bedding::messages::parse_target(&text).map_err(to_py)?;
             backend::set_settings_target(&mut settings, target);
         }
         if let Some(s) = seed {

@@ -51,7 +51,7 @@ fn report_json(
         (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
         (kind, None) => {
             if let Some(t) = target {
-                config.target = backend::parse_target(t)?;
+                config.target = bedding::messages::parse_target(t)?;
             }
             if kind == "oracle" {
                 Box::new(

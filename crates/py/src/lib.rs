@@ -44,7 +44,9 @@ fn target_names() -> Vec<&'static str> {
 #[pyfunction]
 fn target_name(target: &Bound<'_, PyAny>) -> PyResult<&'static str> {
     let text = target.str()?.to_string();
-    Ok(backend::parse_target(&text).map_err(errors::to_py)?.name())
+    Ok(bedding::messages::parse_target(&text)
+        .map_err(errors::to_py)?
+        .name())
 }
 
 /// The names of the 12 observation components, in order.

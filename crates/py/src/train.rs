@@ -4,31 +4,13 @@
 use std::path::PathBuf;
 
 use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
-use policy::supervised::{TrainConfig, TrainError};
+use policy::supervised::TrainConfig;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py};
 use crate::progress::Reporter;
-
-/// A refused setting named by the flag that sets it (as `bedding train` words it).
-fn flag_error(e: TrainError) -> anyhow::Error {
-    match e {
-        TrainError::InvalidSetting { field, problem } => {
-            let flag = match field {
-                "holdout_fraction" => "--holdout",
-                "min_reward" => "--min-reward",
-                "batch_size" => "--batch-size",
-                "learning_rate" => "--learning-rate",
-                "epochs" => "--epochs",
-                other => other,
-            };
-            anyhow::anyhow!("invalid train config: {flag} {problem}")
-        }
-        other => anyhow::Error::new(other),
-    }
-}
 
 /// Trains the supervised policy exactly as `bedding [--seed SEED] train --data DATA ...` does (the same
 /// `.safetensors` model and `.train.csv` log for the same arguments) and returns the report of `bedding --json
@@ -71,7 +53,9 @@ pub fn train<'py>(
         holdout_fraction: holdout,
         ..TrainConfig::default()
     };
-    train_config.validate().map_err(|e| to_py(flag_error(e)))?;
+    train_config
+        .validate()
+        .map_err(|e| to_py(bedding::messages::train_error(e)))?;
     let out = out.unwrap_or_else(|| data.with_extension("safetensors"));
     if out == data {
         return Err(to_py(anyhow::anyhow!(
@@ -103,7 +87,7 @@ pub fn train<'py>(
             SupervisedError::TooFewPairs { .. } => {
                 anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
             }
-            SupervisedError::Train(other) => flag_error(other),
+            SupervisedError::Train(other) => bedding::messages::train_error(other),
             other => anyhow::Error::new(other),
         })
         .map_err(to_py)?;

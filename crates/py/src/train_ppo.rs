@@ -3,32 +3,13 @@
 
 use std::path::PathBuf;
 
-use bedding::train::ppo::{PpoEnd, PpoJob, PpoJobError, train_ppo as run_ppo};
+use bedding::train::ppo::{PpoEnd, PpoJob, train_ppo as run_ppo};
 use policy::ppo::{PpoConfig, Preset};
 use pyo3::prelude::*;
 
-use crate::backend;
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py, value_error};
 use crate::progress::Reporter;
-
-/// The one-line message of a refused PPO job, naming the flag (as `bedding train --algo ppo` words it).
-fn job_error(e: PpoJobError) -> anyhow::Error {
-    match e {
-        PpoJobError::Config(policy::ppo::PpoError::InvalidSetting { field, problem }) => {
-            let flag = match field {
-                "rollouts_per_iteration" => "--batch-rollouts",
-                "epochs" => "--ppo-epochs",
-                other => other,
-            };
-            anyhow::anyhow!("invalid ppo config: {flag} {problem}")
-        }
-        PpoJobError::Config(e) => anyhow::Error::new(e),
-        PpoJobError::NoRollouts => anyhow::anyhow!("--rollouts must be at least 1"),
-        PpoJobError::Resume(e) => anyhow::anyhow!("--resume: {e}"),
-        PpoJobError::Other(e) => e,
-    }
-}
 
 /// Trains PPO exactly as `bedding [--seed SEED] train --algo ppo ...` does and returns the report of `bedding --json
 /// train --algo ppo` without its `timing`.
@@ -61,7 +42,7 @@ pub fn train_ppo<'py>(
     }
     settings.validate().map_err(to_py)?;
     if let Some(t) = target {
-        settings.target = backend::parse_target(&t.str()?.to_string()).map_err(to_py)?;
+        settings.target = bedding::messages::parse_target(&t.str()?.to_string()).map_err(to_py)?;
     }
     let preset = match preset {
         "tuned" => Preset::Tuned,
@@ -109,7 +90,7 @@ pub fn train_ppo<'py>(
         })
     })?;
     reporter.finish(py)?;
-    let done = done.map_err(|e| to_py(job_error(e)))?;
+    let done = done.map_err(|e| to_py(bedding::messages::ppo_job_error(e)))?;
     if done.end == PpoEnd::Stopped {
         return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(format!(
             "{} holds {} iterations; call again with resume=True to continue",

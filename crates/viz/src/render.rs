@@ -72,6 +72,21 @@ pub fn render_rollout_png(picture: &RolloutPicture) -> Result<Vec<u8>, RenderErr
         .map_err(|error| RenderError::Encode(error.to_string()))
 }
 
+/// Renders the before/after rollout picture as `(height, width, rgb)`: row-major, 3 bytes per pixel (the pixels of
+/// [`render_rollout_png`]'s PNG, for front ends that want an array, such as the Python package's `render()`).
+pub fn render_rollout_rgb(
+    picture: &RolloutPicture,
+) -> Result<(usize, usize, Vec<u8>), RenderError> {
+    let pixmap = render_rollout_pixmap(picture)?;
+    // The canvas is opaque (a filled background), so premultiplied RGBA is plain RGBA: drop the alpha.
+    let rgb = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|px| [px[0], px[1], px[2]])
+        .collect();
+    Ok((pixmap.height() as usize, pixmap.width() as usize, rgb))
+}
+
 /// Colour of the canvas behind the panels (off-white paper).
 const PAPER: Rgb = Rgb(0xFA, 0xFA, 0xF7);
 /// Left margin of the picture, pixels.

@@ -9,7 +9,7 @@ use human::{PointClass, Target};
 use task::{Action, Outcome, Rollout, Scene, SceneSpec, rollout};
 use viz::plot::figures::{BarGroup, CollectPoint, Collection, Evaluation, PALETTE, grouped_bars};
 use viz::plot::{Figure, render_png};
-use viz::render::{PointState, RolloutPicture, render_rollout_png};
+use viz::render::{PointState, RolloutPicture, render_rollout_png, render_rollout_rgb};
 
 use crate::config::Config;
 use crate::dataset::{Header, RolloutRecord};
@@ -78,10 +78,31 @@ fn point_state(class: PointClass, covered: bool) -> PointState {
     }
 }
 
-/// Renders the before/after picture of a rollout.
-pub fn rollout_picture_png(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
+/// The before/after picture of a rollout as PNG bytes (`bedding sim --png`); with no rollout (after a reset), both
+/// halves show the settled scene and the caption says so.
+pub fn rollout_picture_png(scene: &Scene, rollout: Option<&Rollout>) -> Result<Vec<u8>> {
+    with_rollout_picture(scene, rollout, render_rollout_png).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The same picture as [`rollout_picture_png`], as `(height, width, rgb)` row-major bytes (the Python `render()`).
+pub fn rollout_picture_rgb(
+    scene: &Scene,
+    rollout: Option<&Rollout>,
+) -> Result<(usize, usize, Vec<u8>)> {
+    with_rollout_picture(scene, rollout, render_rollout_rgb).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Lays out the picture data of a scene and (optionally) its rollout, and hands it to `render`.
+fn with_rollout_picture<T>(
+    scene: &Scene,
+    rollout: Option<&Rollout>,
+    render: impl FnOnce(&RolloutPicture) -> T,
+) -> T {
     let before: Vec<[f32; 3]> = scene.cloth.positions.iter().map(|p| p.to_array()).collect();
-    let after: Vec<[f32; 3]> = r.cloth.positions.iter().map(|p| p.to_array()).collect();
+    let after: Vec<[f32; 3]> = match rollout {
+        Some(r) => r.cloth.positions.iter().map(|p| p.to_array()).collect(),
+        None => before.clone(),
+    };
     let capsules: Vec<([f32; 3], [f32; 3], f32)> = scene
         .body
         .capsules()
@@ -94,20 +115,51 @@ pub fn rollout_picture_png(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
         .iter()
         .map(|p| p.to_array())
         .collect();
-    let states_before: Vec<PointState> = scene
-        .classes
-        .iter()
-        .zip(&scene.covered)
-        .map(|(&c, &v)| point_state(c, v))
-        .collect();
-    let states_after: Vec<PointState> = scene
-        .classes
-        .iter()
-        .zip(&r.covered)
-        .map(|(&c, &v)| point_state(c, v))
-        .collect();
+    let states = |covered: &[bool]| -> Vec<PointState> {
+        scene
+            .classes
+            .iter()
+            .zip(covered)
+            .map(|(&c, &v)| point_state(c, v))
+            .collect()
+    };
+    let states_before = states(&scene.covered);
+    let states_after = states(rollout.map_or(&scene.covered, |r| &r.covered));
+    let (grasp_m, release_m, title, caption) = match rollout {
+        Some(r) => (
+            r.grasped_vertex_m,
+            r.release_m,
+            format!(
+                "target: {}   seed {}   action {}",
+                scene.spec.target, scene.seed, r.action
+            ),
+            format!(
+                "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
+                r.reward.total,
+                r.reward.uncover_target,
+                r.reward.uncover_nontarget,
+                r.reward.cover_head,
+                r.reward.distance,
+                r.metrics.f1,
+                if matches!(r.outcome, Outcome::Completed) {
+                    ""
+                } else {
+                    "   DIVERGED"
+                }
+            ),
+        ),
+        None => (
+            [0.0, 0.0],
+            [0.0, 0.0],
+            format!(
+                "target: {}   seed {}   no action yet",
+                scene.spec.target, scene.seed
+            ),
+            "the settled scene (reset); step() takes the action".to_string(),
+        ),
+    };
     let bed = &scene.config.bed;
-    let picture = RolloutPicture {
+    render(&RolloutPicture {
         bed_half_extent_m: [bed.half_width_m, bed.half_length_m],
         mattress_top_z_m: bed.top_z_m,
         triangles: scene.mesh.triangles(),
@@ -117,28 +169,11 @@ pub fn rollout_picture_png(scene: &Scene, r: &Rollout) -> Result<Vec<u8>> {
         points: &points,
         states_before: &states_before,
         states_after: &states_after,
-        grasp_m: r.grasped_vertex_m,
-        release_m: r.release_m,
-        title: format!(
-            "target: {}   seed {}   action {}",
-            scene.spec.target, scene.seed, r.action
-        ),
-        caption: format!(
-            "reward {:.1} (target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1})   F1 {:.2}{}",
-            r.reward.total,
-            r.reward.uncover_target,
-            r.reward.uncover_nontarget,
-            r.reward.cover_head,
-            r.reward.distance,
-            r.metrics.f1,
-            if matches!(r.outcome, Outcome::Completed) {
-                ""
-            } else {
-                "   DIVERGED"
-            }
-        ),
-    };
-    render_rollout_png(&picture).map_err(|e| anyhow::anyhow!("{e}"))
+        grasp_m,
+        release_m,
+        title,
+        caption,
+    })
 }
 
 /// The episode of median reward (the lower median), as a typical rollout.
@@ -158,7 +193,7 @@ pub fn picture_of(config: &Config, target: Target, episode: &Episode) -> Result<
     let scene = Scene::build(&config.task(), SceneSpec::new(target), episode.pose_seed)?;
     let action = Action::new(episode.action).map_err(|e| anyhow::anyhow!("{e}"))?;
     let r = rollout(&scene, &action);
-    rollout_picture_png(&scene, &r)
+    rollout_picture_png(&scene, Some(&r))
 }
 
 /// Colour of the paper's PPO bars: a lighter grey than its supervised bars (`PALETTE[7]`).

@@ -87,6 +87,15 @@ pub enum ResumeError {
     /// The checkpoint belongs to another run; the message says which part differs.
     #[error("{0}")]
     OtherRun(String),
+    /// The checkpoint was made with another preset or other PPO hyperparameters.
+    #[error("the checkpoint was made with other PPO settings (preset {preset})")]
+    OtherSettings {
+        /// The checkpoint's preset.
+        preset: Preset,
+    },
+    /// The checkpoint was made with another simulator configuration.
+    #[error("the checkpoint was made with another simulator configuration")]
+    OtherSimulator,
 }
 
 /// Reads the checkpoint `ckpt_file` and checks that it belongs to a run of this target, preset, PPO settings,
@@ -120,10 +129,7 @@ pub fn read_checkpoint(
         ));
     }
     if c.preset != preset || c.run.config != *ppo_config {
-        return other(format!(
-            "the checkpoint was made with other PPO settings (preset {})",
-            c.preset
-        ));
+        return Err(ResumeError::OtherSettings { preset: c.preset });
     }
     if c.run.seed != seed {
         return other(format!(
@@ -132,7 +138,7 @@ pub fn read_checkpoint(
         ));
     }
     if c.task != task_json {
-        return other("the checkpoint was made with another simulator configuration".into());
+        return Err(ResumeError::OtherSimulator);
     }
     Ok(c.run)
 }

@@ -56,28 +56,13 @@ pub struct CollectArgs {
     pub quiet: bool,
 }
 
-/// Parses `K/N` with 0 <= K < N.
-fn parse_shard(text: &str) -> Result<Shard> {
-    let parse = || -> Option<Shard> {
-        let (k, n) = text.split_once('/')?;
-        Some(Shard {
-            index: k.trim().parse().ok()?,
-            count: n.trim().parse().ok()?,
-        })
-    };
-    match parse() {
-        Some(s) if s.count >= 1 && s.index < s.count => Ok(s),
-        _ => bail!("--shard: expected K/N with 0 <= K < N, got {text:?}"),
-    }
-}
-
 /// The collection job of the flags over `config` (target, plan, output path), validated.
 pub(crate) fn job(mut config: Config, args: &CollectArgs) -> Result<CollectJob> {
     if let Some(t) = &args.target {
-        config.target = super::parse_target(t)?;
+        config.target = bedding::messages::parse_target(t)?;
     }
     let shard = match &args.shard {
-        Some(s) => parse_shard(s)?,
+        Some(s) => bedding::messages::parse_shard(s)?,
         None => Shard::WHOLE,
     };
     let limit = match (args.poses, args.rollouts) {

@@ -9,6 +9,8 @@ use anyhow::Result;
 use bedding::config::Config;
 use bedding::evaluate::{EvalConfig, EvalReport, evaluate, oracle};
 use bedding::policy::{Policy, RandomPolicy};
+
+use super::live::EpisodeStream;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -59,6 +61,9 @@ pub struct EvalArgs {
     /// How many episodes `--mcap` records (default: 1).
     #[arg(long, default_value_t = 1)]
     pub mcap_episodes: u32,
+    /// The live view: episodes stream to the Foxglove app as they finish (`--live`, `--live-wait`).
+    #[command(flatten)]
+    pub live: super::live::LiveFlags,
 }
 
 /// Runs `bedding eval`.
@@ -85,7 +90,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
         (kind, None) => {
             if let Some(t) = &args.target {
-                config.target = super::parse_target(t)?;
+                config.target = bedding::messages::parse_target(t)?;
             }
             if kind == PolicyArg::Oracle {
                 // The configured `[collect]` with the flag's budget: the same oracle as the pipeline's.
@@ -110,6 +115,15 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
             );
         }
     }
+    let spec = task::SceneSpec {
+        vary_blanket: eval_config.vary_blanket,
+        vary_body: eval_config.vary_body,
+        ..task::SceneSpec::new(target)
+    };
+    let stream = args
+        .live
+        .start()?
+        .map(|live| EpisodeStream::start(live, config.task(), spec));
     let bar = if json_output {
         ProgressBar::hidden()
     } else {
@@ -127,19 +141,24 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         policy.as_ref(),
         &eval_config,
         config.seed,
-        &|_| bar.inc(1),
+        &|episode| {
+            bar.inc(1);
+            if let Some(s) = &stream {
+                s.offer(episode);
+            }
+        },
     )?;
     bar.finish_and_clear();
+    if let Some(s) = stream {
+        let streamed = s.finish()?;
+        eprintln!(
+            "live view: streamed {streamed} of {} episodes (the newest as each was finished)",
+            args.episodes
+        );
+    }
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = &args.mcap {
-        write_replays(
-            &config,
-            target,
-            &eval_config,
-            &report,
-            path,
-            args.mcap_episodes,
-        )?;
+        write_replays(&config, spec, &report, path, args.mcap_episodes)?;
     }
     if json_output {
         let mut v = serde_json::to_value(&report.summary)?;
@@ -164,17 +183,11 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
 /// writes one MCAP replay per episode.
 fn write_replays(
     config: &Config,
-    target: human::Target,
-    eval_config: &EvalConfig,
+    spec: task::SceneSpec,
     report: &EvalReport,
     path: &std::path::Path,
     n: u32,
 ) -> Result<()> {
-    let spec = task::SceneSpec {
-        vary_blanket: eval_config.vary_blanket,
-        vary_body: eval_config.vary_body,
-        ..task::SceneSpec::new(target)
-    };
     for e in report.episodes.iter().take(n as usize) {
         let file = if n == 1 {
             path.to_path_buf()

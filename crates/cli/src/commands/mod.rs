@@ -5,6 +5,7 @@ pub mod bench;
 pub mod collect;
 pub mod eval;
 pub mod export;
+pub mod live;
 pub mod merge;
 pub mod plot;
 pub mod reproduce;
@@ -55,10 +56,4 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
-}
-
-/// Parses a target name, alias or code, with a one-line error listing the valid names.
-pub(crate) fn parse_target(text: &str) -> Result<human::Target> {
-    text.parse::<human::Target>()
-        .map_err(|e| anyhow::anyhow!("--target: {e}"))
 }

@@ -129,7 +129,9 @@ pub fn run(
     } else {
         args.targets
             .iter()
-            .map(|t| super::parse_target(t).map_err(|e| anyhow::anyhow!("--targets: {e}")))
+            .map(|t| {
+                bedding::messages::parse_target(t).map_err(|e| anyhow::anyhow!("--targets: {e}"))
+            })
             .collect::<Result<_>>()?
     };
     let budget = Budget::new(&budget_request(args)?, &config.collect)?;

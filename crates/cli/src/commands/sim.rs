@@ -50,40 +50,9 @@ pub struct SimArgs {
     /// Write a 3-D replay of the rollout (30 frames per simulated second) to this MCAP file for Foxglove.
     #[arg(long, value_name = "FILE")]
     pub mcap: Option<PathBuf>,
-    /// Stream the replay live to the Foxglove app over a WebSocket server on ADDR (HOST:PORT, default
-    /// 127.0.0.1:8765): open the printed address in the app; the rollout starts once it connects (or after
-    /// --live-wait seconds).
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
-    pub live: Option<String>,
-    /// With --live: how long to wait for the Foxglove app to connect before simulating anyway, seconds.
-    #[arg(long, value_name = "S", default_value_t = 30.0)]
-    pub live_wait: f64,
-}
-
-/// Time the app needs after connecting to subscribe to the advertised topics.
-const LIVE_SUBSCRIBE_PAUSE: std::time::Duration = std::time::Duration::from_millis(500);
-
-/// Starts the live view on `addr` (HOST:PORT) and waits up to `wait_s` for a client; progress goes to stderr.
-pub fn start_live(addr: &str, wait_s: f64) -> Result<viz::replay::LiveView> {
-    let (host, port) = addr
-        .rsplit_once(':')
-        .and_then(|(h, p)| Some((h, p.parse::<u16>().ok()?)))
-        .with_context(|| format!("--live: expected HOST:PORT, got {addr:?}"))?;
-    if !(wait_s.is_finite() && wait_s >= 0.0) {
-        anyhow::bail!("--live-wait must be a non-negative number of seconds, got {wait_s}");
-    }
-    let live = viz::replay::LiveView::start(host, port)?;
-    eprintln!(
-        "live view on ws://{host}:{}: open {} (Foxglove, data source \"Foxglove WebSocket\"); waiting up to {wait_s} s",
-        live.port(),
-        live.app_url()
-    );
-    if live.wait_for_client(std::time::Duration::from_secs_f64(wait_s)) {
-        std::thread::sleep(LIVE_SUBSCRIBE_PAUSE);
-    } else {
-        eprintln!("live view: no client connected; simulating anyway");
-    }
-    Ok(live)
+    /// The live view (`--live`, `--live-wait`).
+    #[command(flatten)]
+    pub live: super::live::LiveFlags,
 }
 
 /// Runs `bedding sim`.
@@ -93,7 +62,7 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
         .parse()
         .map_err(|e| anyhow::anyhow!("--action: {e}"))?;
     if let Some(t) = &args.target {
-        config.target = super::parse_target(t)?;
+        config.target = bedding::messages::parse_target(t)?;
     }
     if let Some(n) = args.substeps {
         config.physics.substeps = n;
@@ -106,10 +75,7 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     if let Some(path) = &args.mcap {
         bedding::io::check_parent_dir(path)?;
     }
-    let live = match &args.live {
-        Some(addr) => Some(start_live(addr, args.live_wait)?),
-        None => None,
-    };
+    let live = args.live.start()?;
     let spec = SceneSpec {
         target: config.target,
         pose: match args.pose {
@@ -142,7 +108,7 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
     }
 
     if let Some(path) = &args.png {
-        let png = picture(&scene, &result).context("rendering the picture")?;
+        let png = picture(&scene, Some(&result)).context("rendering the picture")?;
         bedding::io::write_file(path, &png)?;
     }
     if json_output {
@@ -173,13 +139,13 @@ pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<Exit
 
 fn outcome_json(outcome: &Outcome) -> (String, serde_json::Value) {
     match outcome {
-        Outcome::Completed => ("completed".into(), serde_json::Value::Null),
+        Outcome::Completed => (outcome.kind().as_str().into(), serde_json::Value::Null),
         Outcome::Diverged {
             step,
             phase,
             reason,
         } => (
-            "diverged".into(),
+            outcome.kind().as_str().into(),
             json!({ "step": step, "phase": phase, "reason": reason }),
         ),
     }
@@ -248,7 +214,7 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         + (r.release_m[1] - r.grasped_vertex_m[1]).powi(2))
     .sqrt();
     let outcome = match &r.outcome {
-        Outcome::Completed => "completed".to_string(),
+        Outcome::Completed => r.outcome.kind().as_str().to_string(),
         Outcome::Diverged {
             step,
             phase,

@@ -9,7 +9,7 @@ use anyhow::Result;
 use bedding::config::Config;
 use bedding::stop::StopToken;
 use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
-use policy::supervised::{TrainConfig, TrainError};
+use policy::supervised::TrainConfig;
 use serde_json::json;
 
 /// The supervised learner's flags of `bedding train` (`--algo mlp`); [`Default`] gives the command's defaults,
@@ -78,7 +78,9 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         holdout_fraction: m.holdout,
         ..TrainConfig::default()
     };
-    train_config.validate().map_err(flag_error)?;
+    train_config
+        .validate()
+        .map_err(bedding::messages::train_error)?;
     let out = args
         .out
         .clone()
@@ -97,7 +99,7 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         SupervisedError::TooFewPairs { .. } => {
             anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
         }
-        SupervisedError::Train(other) => flag_error(other),
+        SupervisedError::Train(other) => bedding::messages::train_error(other),
         other => anyhow::Error::new(other),
     })?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -149,24 +151,6 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         println!("  log        {}", log_file.display());
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// A refused setting named by the flag that sets it, so the message names what the user typed.
-fn flag_error(e: TrainError) -> anyhow::Error {
-    match e {
-        TrainError::InvalidSetting { field, problem } => {
-            let flag = match field {
-                "holdout_fraction" => "--holdout",
-                "min_reward" => "--min-reward",
-                "batch_size" => "--batch-size",
-                "learning_rate" => "--learning-rate",
-                "epochs" => "--epochs",
-                other => other,
-            };
-            anyhow::anyhow!("invalid train config: {flag} {problem}")
-        }
-        other => anyhow::Error::new(other),
-    }
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use bedding::config::Config;
-use bedding::train::ppo::{PpoEnd, PpoJob, PpoJobError, train_ppo};
+use bedding::train::ppo::{PpoEnd, PpoJob, train_ppo};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use policy::ppo::{PpoConfig, Preset};
@@ -116,7 +116,7 @@ pub fn dispatch(config: Config, args: &TrainCli, json_output: bool) -> Result<Ex
 pub(crate) fn job(mut config: Config, args: &TrainCli) -> Result<PpoJob> {
     config.validate()?;
     if let Some(t) = &args.target {
-        config.target = super::parse_target(t)?;
+        config.target = bedding::messages::parse_target(t)?;
     }
     let preset: Preset = args.preset.into();
     let mut ppo_config = PpoConfig::preset(preset);
@@ -141,24 +141,6 @@ pub(crate) fn job(mut config: Config, args: &TrainCli) -> Result<PpoJob> {
         out,
         resume: args.resume,
     })
-}
-
-/// The one-line message of a refused PPO job, naming the flag.
-pub(crate) fn job_error(e: PpoJobError) -> anyhow::Error {
-    match e {
-        PpoJobError::Config(policy::ppo::PpoError::InvalidSetting { field, problem }) => {
-            let flag = match field {
-                "rollouts_per_iteration" => "--batch-rollouts",
-                "epochs" => "--ppo-epochs",
-                other => other,
-            };
-            anyhow::anyhow!("invalid ppo config: {flag} {problem}")
-        }
-        PpoJobError::Config(e) => anyhow::Error::new(e),
-        PpoJobError::NoRollouts => anyhow::anyhow!("--rollouts must be at least 1"),
-        PpoJobError::Resume(e) => anyhow::anyhow!("--resume: {e}"),
-        PpoJobError::Other(e) => e,
-    }
 }
 
 /// Runs `bedding train --algo ppo`.
@@ -192,7 +174,7 @@ pub fn run(config: Config, args: &TrainCli, json_output: bool) -> Result<ExitCod
             ));
         }
     })
-    .map_err(job_error)?;
+    .map_err(bedding::messages::ppo_job_error)?;
     bar.finish_and_clear();
     let (run, out, log_file, ckpt_file) =
         (&done.run, &job.out, &done.log_path, &done.checkpoint_path);

@@ -54,8 +54,10 @@ pub const METADATA_NAME: &str = "bedding.rollout";
 /// Uncompressed size of one MCAP chunk, bytes: large enough that zstd sees several frames (the triangle indices
 /// and the static entities repeat every frame).
 pub const CHUNK_SIZE_BYTES: u64 = 4 << 20;
-/// zstd level of the chunks (19: small files; a 3 s rollout compresses in well under a second).
-const ZSTD_LEVEL: u32 = 19;
+/// zstd level of the chunks. Level 19 made the demo replay 1.06 MB but took seconds to compress a 3 s rollout
+/// (`sim --mcap` 8.7 s against 0.8 s without); level 9 keeps it well under the 3 MB budget at a fraction of the
+/// time (ARCHITECTURE.md, replays).
+const ZSTD_LEVEL: u32 = 9;
 
 const NS_PER_S: u64 = 1_000_000_000;
 
