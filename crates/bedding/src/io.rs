@@ -8,6 +8,10 @@
 //! - an existing file that is not regular (a FIFO, a character device such as `/dev/null` or `/dev/stdout`, a
 //!   socket): the bytes are written through it directly, since renaming over it would replace the device node;
 //! - a directory: refused with one line.
+//!
+//! [`write_new_file`] is for outputs that must never replace anything (a merged collection): the bytes go to a
+//! synced temporary file beside the path, which is then hard-linked to the path, an atomic step that fails if any
+//! entry (a file, a link, a device) already has that name.
 
 use std::fs;
 use std::io::Write;
@@ -70,6 +74,52 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
             .with_context(|| format!("cannot write {}", path.display())),
         OutputKind::Replace(target) => replace_atomically(path, &target, bytes),
     }
+}
+
+/// Writes `bytes` to the new file `path`, atomically (a reader sees no file or the whole file) and never over an
+/// existing entry: an existing path, even a dangling symbolic link, is an error whose source is an
+/// [`std::io::Error`] of kind [`std::io::ErrorKind::AlreadyExists`]. On a file system without hard links the file
+/// is created exclusively and written in place (still never over an existing entry, but not atomically).
+pub fn write_new_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = check_parent_dir(path)?;
+    let name = path
+        .file_name()
+        .with_context(|| format!("cannot write {}: not a file path", path.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let written = (|| -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    let linked = written.and_then(|()| fs::hard_link(&tmp, path));
+    let _ = fs::remove_file(&tmp);
+    let result = match linked {
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::Unsupported | std::io::ErrorKind::PermissionDenied
+            ) && !path.exists() =>
+        {
+            // No hard links here (FAT, some network file systems): exclusive create, then write in place.
+            (|| -> std::io::Result<()> {
+                let mut f = fs::OpenOptions::new()
+                    .write(true)
+                    .create_new(true)
+                    .open(path)?;
+                f.write_all(bytes)?;
+                f.sync_all()
+            })()
+        }
+        other => other,
+    };
+    result.with_context(|| format!("cannot write {}", path.display()))?;
+    fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot sync directory {}", dir.display()))
 }
 
 /// Temporary file beside `target`, fsync, rename over `target`; errors name `shown`.
@@ -150,6 +200,50 @@ mod tests {
     fn a_missing_directory_is_refused() {
         let p = dir("missing").join("no/such/out.bin");
         let e = write_file(&p, b"x").unwrap_err().to_string();
+        assert!(e.contains("does not exist"), "{e}");
+    }
+
+    #[test]
+    fn a_new_file_is_written_whole_and_leaves_no_temporary_file() {
+        let d = dir("new-file");
+        let p = d.join("merged.jsonl");
+        write_new_file(&p, b"all of it").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"all of it");
+        let names: Vec<_> = fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, [std::ffi::OsString::from("merged.jsonl")]);
+    }
+
+    #[test]
+    fn a_new_file_never_replaces_an_existing_entry() {
+        let d = dir("new-file-exists");
+        let p = d.join("kept.jsonl");
+        fs::write(&p, b"old").unwrap();
+        let e = write_new_file(&p, b"new").unwrap_err();
+        let kind = e
+            .chain()
+            .find_map(|c| c.downcast_ref::<std::io::Error>())
+            .map(std::io::Error::kind);
+        assert_eq!(kind, Some(std::io::ErrorKind::AlreadyExists), "{e:#}");
+        assert_eq!(fs::read(&p).unwrap(), b"old");
+        // A dangling symbolic link is an existing entry too: it is not followed.
+        let link = d.join("dangling.jsonl");
+        std::os::unix::fs::symlink(d.join("nowhere"), &link).unwrap();
+        assert!(write_new_file(&link, b"new").is_err());
+        assert!(!d.join("nowhere").exists());
+        assert_eq!(
+            fs::read_dir(&d).unwrap().count(),
+            2,
+            "a temporary file was left behind"
+        );
+    }
+
+    #[test]
+    fn a_new_file_in_a_missing_directory_is_refused() {
+        let p = dir("new-file-missing").join("no/such/out.jsonl");
+        let e = write_new_file(&p, b"x").unwrap_err().to_string();
         assert!(e.contains("does not exist"), "{e}");
     }
 

@@ -3,14 +3,14 @@
 //! - [`config`]: the whole configuration tree (defaults, TOML, validation) and its hash.
 //! - [`dataset`]: collection files: records, and the file side (append a generation at a time, lock, resume with
 //!   torn-line repair, the one reader).
-//! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable.
+//! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable, and the merge of its shard files.
 //! - [`model`], [`ppo_model`]: the model files of the two learners.
 //! - [`policy`]: the [`policy::Policy`] trait (MLP, PPO, random, oracle) and the one loader of model files.
 //! - [`train`]: the supervised training and the checkpointed PPO loop with its resume rule.
 //! - [`evaluate`]: seeded evaluation of a policy over fresh poses.
 //! - [`pipeline`]: the paper's whole reproduction (collect, train, PPO, evaluate, pictures) per target.
 //! - [`report`]: its reports, `RESULTS.md` and `results.json`.
-//! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices).
+//! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices, atomic creation of new files).
 //! - [`stop`]: the stop token long loops poll between their steps.
 //!
 //! The library owns the loops and their resume logic; the caller owns storage paths, cancellation (it sets the

@@ -8,7 +8,7 @@
 //! - [`errors`]: bad input as `ValueError` / `OSError` with the command line's one-line message, panics as
 //!   `RuntimeError`;
 //! - [`collect`], [`train`], [`train_ppo`], [`evaluate`]: `bedding collect`, `bedding train [--algo ppo]` and `bedding eval` as functions (the
-//!   same files and reports), with a `progress` callback and Ctrl-C through [`progress`];
+//!   same files and reports), with a `progress` callback and Ctrl-C through [`progress`]; [`mod@merge`]: `bedding merge`;
 //! - [`arrays`]: simulator values as numpy arrays; [`scene_value`]: the `Scene` class's value;
 //! - [`backend`]: the glue over the `bedding` library (configuration, target parser, picture, model loader).
 //!
@@ -23,6 +23,7 @@ pub mod collect;
 pub mod config;
 pub mod errors;
 pub mod evaluate;
+pub mod merge;
 pub mod parallel;
 pub mod progress;
 pub mod rollout;
@@ -64,6 +65,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trained_policy::load_policy, m)?)?;
     m.add_function(wrap_pyfunction!(scene::build_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(collect::collect, m)?)?;
+    m.add_function(wrap_pyfunction!(merge::merge, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add_function(wrap_pyfunction!(train_ppo::train_ppo, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::evaluate, m)?)?;

@@ -35,14 +35,21 @@
 //! CMA-ES again, checks that the stored actions equal the re-asked candidates (as f32, bit for bit) and tells the
 //! stored rewards, without simulating. Because everything is deterministic the continued run produces exactly the
 //! records an uninterrupted run would have produced.
+//!
+//! # Merge
+//!
+//! [`merge_shards`] checks that files are the N finished shards of one pose-count plan and joins them into the
+//! bytes of the unsharded file; [`merge_to_file`] writes them to a new path ([`mod@merge`]).
 
 pub mod config;
 pub mod job;
+pub mod merge;
 pub mod plan;
 mod protocol;
 
 pub use config::{CollectConfig, CollectError, MAX_POPULATION};
 pub use job::{CollectEnd, CollectJob, CollectProgress, collect_to_file};
+pub use merge::{MergeError, MergeSummary, Merged, merge_shards, merge_to_file};
 pub use plan::{Limit, Plan, Shard};
 pub use protocol::{
     CollectFailure, CollectSummary, GenerationReport, PoseRun, PoseStop, PoseSummary, Replay,

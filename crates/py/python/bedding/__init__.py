@@ -13,7 +13,9 @@ body points left uncovered are scored. This package offers
 - :func:`collect`, :func:`train`, :func:`train_ppo`, :func:`evaluate`: ``bedding collect``, ``bedding train``
   (``--algo mlp`` / ``ppo``) and ``bedding eval`` as functions (the same files and reports), with a ``progress``
   callback; Ctrl-C stops them cleanly and raises :class:`KeyboardInterrupt` (a collection or a PPO run stays
-  resumable with ``resume=True``).
+  resumable with ``resume=True``);
+- :func:`merge`: ``bedding merge``, the shard files of one collection (``collect(..., shard="K/N")``) joined into
+  the bytes of the unsharded file.
 
 Bad input raises :class:`ValueError` (or :class:`OSError` for a file) with the command line's one-line message.
 """
@@ -34,6 +36,7 @@ from bedding._native import (
     collect,
     evaluate,
     load_policy,
+    merge,
     observation_names,
     rollout_pairs,
     target_name,
@@ -60,6 +63,7 @@ __all__ = [
     "evaluate",
     "load_policy",
     "make_config",
+    "merge",
     "observation_names",
     "rollout_pairs",
     "target_name",

@@ -1,6 +1,6 @@
 """Type stubs of the native core ``bedding._native`` (PyO3)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -189,6 +189,13 @@ def collect(
     """``bedding collect``: the CMA-ES collection into a resumable JSON Lines file (the CLI's bytes); returns the
     summary of ``bedding --json collect`` without timing. ``rollouts`` defaults to 5000 (or ``poses`` instead);
     ``shard`` is ``"K/N"``. Ctrl-C stops after a whole generation and raises KeyboardInterrupt."""
+
+def merge(out: str | PathLike[str], files: Sequence[str | PathLike[str]]) -> dict[str, Any]:
+    """``bedding merge OUT FILE...``: joins the finished shard files of one collection plan (``collect(...,
+    shard="K/N")``) into the new file ``out`` in pose order, for a pose-count plan the bytes of the unsharded
+    collection; returns the summary of ``bedding --json merge`` (``out``, ``shards``, ``rollouts``). An existing
+    ``out`` raises FileExistsError (never overwritten), an unreadable shard OSError, other plans or a missing,
+    repeated or unfinished shard ValueError, each with the CLI's one-line message."""
 
 def train(
     data: str | PathLike[str],
