@@ -54,6 +54,13 @@ fn observation_names() -> Vec<&'static str> {
     task::OBSERVATION_NAMES.to_vec()
 }
 
+/// The scene seed of episode `episode` of `bedding eval --seed SEED` (poses never used by a collection with that
+/// seed): `env.reset(seed=eval_pose_seed(seed, k))` builds that episode's scene.
+#[pyfunction]
+fn eval_pose_seed(seed: u64, episode: u64) -> u64 {
+    bedding::evaluate::eval_pose_seed(seed, episode)
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -73,6 +80,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(target_names, m)?)?;
     m.add_function(wrap_pyfunction!(target_name, m)?)?;
     m.add_function(wrap_pyfunction!(observation_names, m)?)?;
+    m.add_function(wrap_pyfunction!(eval_pose_seed, m)?)?;
     m.add("OBSERVATION_LEN", task::OBSERVATION_LEN)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

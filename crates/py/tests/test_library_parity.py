@@ -103,6 +103,15 @@ def test_evaluate_random_matches_the_cli(bedding_bin: Path):
     assert bedding.evaluate(policy="random", episodes=2, target="legs", seed=4) == expected
 
 
+def test_eval_pose_seed_names_the_scenes_of_the_evaluation_episodes():
+    episodes: list[dict] = []
+    bedding.evaluate(policy="random", episodes=3, target="legs", seed=4, progress=episodes.append)
+    seeds = {e["episode"]: e["pose_seed"] for e in episodes}
+    assert seeds == {k: bedding.eval_pose_seed(4, k) for k in range(3)}
+    assert len(set(seeds.values())) == 3
+    assert bedding.eval_pose_seed(5, 0) != seeds[0]
+
+
 @pytest.mark.parametrize(
     ("cli_args", "call"),
     [

@@ -13,7 +13,7 @@ body points left uncovered are scored. This package offers
 - :func:`collect`, :func:`train`, :func:`train_ppo`, :func:`evaluate`: ``bedding collect``, ``bedding train``
   (``--algo mlp`` / ``ppo``) and ``bedding eval`` as functions (the same files and reports), with a ``progress``
   callback; Ctrl-C stops them cleanly and raises :class:`KeyboardInterrupt` (a collection or a PPO run stays
-  resumable with ``resume=True``);
+  resumable with ``resume=True``); :func:`eval_pose_seed`: the scene seed of an episode of ``bedding eval``;
 - :func:`merge`: ``bedding merge``, the shard files of one collection (``collect(..., shard="K/N")``) joined into
   the bytes of the unsharded file.
 
@@ -34,6 +34,7 @@ from bedding._native import (
     __version__,
     build_scenes,
     collect,
+    eval_pose_seed,
     evaluate,
     load_policy,
     merge,
@@ -60,6 +61,7 @@ __all__ = [
     "__version__",
     "build_scenes",
     "collect",
+    "eval_pose_seed",
     "evaluate",
     "load_policy",
     "make_config",

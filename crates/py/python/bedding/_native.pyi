@@ -19,6 +19,10 @@ def target_name(target: str | int) -> str:
 def observation_names() -> list[str]:
     """The names of the 12 observation components, in order."""
 
+def eval_pose_seed(seed: int, episode: int) -> int:
+    """The scene seed of episode ``episode`` of ``bedding eval --seed seed``: ``env.reset(seed=eval_pose_seed(seed,
+    k))`` builds that episode's scene (poses a collection with the same seed never uses)."""
+
 @final
 class Config:
     """The whole configuration of ``bedding`` (immutable)."""
