@@ -3,7 +3,7 @@
 //! - [`config`]: the whole configuration tree (defaults, TOML, validation) and its hash.
 //! - [`dataset`]: collection files: records, and the file side (append a generation at a time, lock, resume with
 //!   torn-line repair, the one reader).
-//! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable.
+//! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable, and the merge of its shard files.
 //! - [`model`], [`ppo_model`]: the model files of the two learners, both through [`model_codec`], the one
 //!   safetensors codec.
 //! - [`observation`]: an observation typed by a user or read from a robot, parsed and checked.
@@ -13,7 +13,7 @@
 //! - [`pipeline`]: the paper's whole reproduction (collect, train, PPO, evaluate, pictures) per target.
 //! - [`report`]: its reports, `RESULTS.md` and `results.json`.
 //! - [`messages`]: the one-line messages both front ends give for refused input, in the command line's words.
-//! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices).
+//! - [`io`]: output files (atomic replacement, write-through for FIFOs and devices, atomic creation of new files).
 //! - [`stop`]: the stop token long loops poll between their steps.
 //!
 //! The library owns the loops and their resume logic; the caller owns storage paths, cancellation (it sets the
