@@ -16,6 +16,16 @@ pub struct PyConfig {
     pub settings: Settings,
 }
 
+/// The settings a pipeline call runs with, as the command line takes them: the given configuration (or the
+/// defaults, as with no `--config`) with `seed` over it (as `--seed`).
+pub fn call_settings(config: Option<PyRef<'_, PyConfig>>, seed: Option<u64>) -> Settings {
+    let mut settings = config.map_or_else(Settings::default, |c| c.settings.clone());
+    if let Some(s) = seed {
+        settings.seed = s;
+    }
+    settings
+}
+
 impl PyConfig {
     fn checked(settings: Settings) -> PyResult<PyConfig> {
         backend::validate_settings(&settings).map_err(to_py)?;

@@ -110,10 +110,7 @@ pub fn evaluate<'py>(
     config: Option<PyRef<'_, PyConfig>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut settings = config.map_or_else(bedding::config::Config::default, |c| c.settings.clone());
-    if let Some(s) = seed {
-        settings.seed = s;
-    }
+    let settings = crate::config::call_settings(config, seed);
     let target = target.map(|t| t.str().map(|s| s.to_string())).transpose()?;
     let reporter = Reporter::new(progress);
     let policy = policy.to_string();

@@ -36,10 +36,7 @@ pub fn train_ppo<'py>(
     config: Option<PyRef<'_, PyConfig>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut settings = config.map_or_else(bedding::config::Config::default, |c| c.settings.clone());
-    if let Some(s) = seed {
-        settings.seed = s;
-    }
+    let mut settings = crate::config::call_settings(config, seed);
     settings.validate().map_err(to_py)?;
     if let Some(t) = target {
         settings.target = bedding::messages::parse_target(&t.str()?.to_string()).map_err(to_py)?;

@@ -5,11 +5,12 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use human::{PointClass, Target};
+use human::Target;
 use task::{Action, Outcome, Rollout, Scene, SceneSpec, rollout};
 use viz::plot::figures::{BarGroup, CollectPoint, Collection, Evaluation, PALETTE, grouped_bars};
 use viz::plot::{Figure, render_png};
 use viz::render::{PointState, RolloutPicture, render_rollout_png, render_rollout_rgb};
+use viz::replay::point_state;
 
 use crate::config::Config;
 use crate::dataset::{Header, RolloutRecord};
@@ -64,17 +65,6 @@ pub fn evaluation(summary: &EvalSummary, episodes: &[Episode]) -> Evaluation {
         clipped: summary.clipped,
         f1: episodes.iter().map(|e| f64::from(e.metrics.f1)).collect(),
         rewards: episodes.iter().map(|e| f64::from(e.reward.total)).collect(),
-    }
-}
-
-fn point_state(class: PointClass, covered: bool) -> PointState {
-    match (class, covered) {
-        (PointClass::Head, false) => PointState::Head,
-        (PointClass::Head, true) => PointState::HeadCovered,
-        (PointClass::Target, false) => PointState::TargetUncovered,
-        (PointClass::Target, true) => PointState::TargetCovered,
-        (PointClass::NonTarget, false) => PointState::NonTargetUncovered,
-        (PointClass::NonTarget, true) => PointState::NonTargetCovered,
     }
 }
 
