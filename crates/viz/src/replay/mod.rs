@@ -54,9 +54,8 @@ pub const METADATA_NAME: &str = "bedding.rollout";
 /// Uncompressed size of one MCAP chunk, bytes: large enough that zstd sees several frames (the triangle indices
 /// and the static entities repeat every frame).
 pub const CHUNK_SIZE_BYTES: u64 = 4 << 20;
-/// zstd level of the chunks. Level 19 made the demo replay 1.06 MB but took seconds to compress a 3 s rollout
-/// (`sim --mcap` 8.7 s against 0.8 s without); level 9 keeps it well under the 3 MB budget at a fraction of the
-/// time (ARCHITECTURE.md, replays).
+/// zstd level of the chunks. Level 19 made the demo replay 1.06 MB but `sim --mcap` took 4.8 s; level 9 gives
+/// 1.30 MB in 0.6 s (0.28 s without a replay), well under the 3 MB budget (ARCHITECTURE.md, replays).
 const ZSTD_LEVEL: u32 = 9;
 
 const NS_PER_S: u64 = 1_000_000_000;
