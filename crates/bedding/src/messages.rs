@@ -11,6 +11,7 @@ use policy::supervised::TrainError;
 
 use crate::collect::Shard;
 use crate::train::ppo::{PpoJobError, ResumeError};
+use crate::train::supervised::SupervisedError;
 
 /// A target name, alias or code 0-15, with a one-line error listing the valid names (`--target: ...`).
 pub fn parse_target(text: &str) -> anyhow::Result<Target> {
@@ -48,6 +49,18 @@ pub fn train_error(e: TrainError) -> anyhow::Error {
             };
             anyhow!("invalid train config: {flag} {problem}")
         }
+        other => anyhow::Error::new(other),
+    }
+}
+
+/// A failed supervised training, with the flags that would help (`--min-reward`, `--holdout`) when too few pairs
+/// passed the filter.
+pub fn supervised_error(e: SupervisedError) -> anyhow::Error {
+    match e {
+        SupervisedError::TooFewPairs { .. } => {
+            anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
+        }
+        SupervisedError::Train(other) => train_error(other),
         other => anyhow::Error::new(other),
     }
 }

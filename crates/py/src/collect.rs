@@ -3,60 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
-use bedding::collect::{CollectEnd, CollectJob, CollectProgress, Limit, Shard, collect_to_file};
+use bedding::collect::{CollectEnd, CollectProgress, CollectRequest, collect_to_file};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
 use crate::errors::{catch, to_py};
 use crate::progress::Reporter;
-
-/// The flags of `bedding collect`, as the Python call passes them.
-struct CollectFlags {
-    target: Option<String>,
-    rollouts: Option<u64>,
-    poses: Option<u64>,
-    out: Option<PathBuf>,
-    resume: bool,
-    vary_blanket: bool,
-    vary_body: bool,
-    shard: Option<String>,
-}
-
-/// The job of the flags over `config`, as `bedding collect` builds it (same defaults and messages).
-fn job(mut config: bedding::config::Config, flags: CollectFlags) -> anyhow::Result<CollectJob> {
-    if let Some(t) = &flags.target {
-        config.target = bedding::messages::parse_target(t)?;
-    }
-    let shard = match &flags.shard {
-        Some(s) => bedding::messages::parse_shard(s)?,
-        None => Shard::WHOLE,
-    };
-    let limit = match (flags.poses, flags.rollouts) {
-        (Some(_), Some(_)) => {
-            bail!("the argument '--rollouts <ROLLOUTS>' cannot be used with '--poses <POSES>'")
-        }
-        (Some(p), _) => Limit::Poses(p),
-        (None, Some(b)) => Limit::Rollouts(b),
-        (None, None) if shard.count > 1 => {
-            bail!("--shard needs --poses P: a rollout budget cannot be split exactly")
-        }
-        (None, None) => Limit::Rollouts(5000),
-    };
-    let out = flags
-        .out
-        .unwrap_or_else(|| CollectJob::default_out(&config, shard));
-    Ok(CollectJob {
-        config,
-        limit,
-        shard,
-        vary_blanket: flags.vary_blanket,
-        vary_body: flags.vary_body,
-        out,
-        resume: flags.resume,
-    })
-}
 
 /// Collects into a JSON Lines file exactly as `bedding [--seed SEED] collect ...` does (the same bytes for the
 /// same arguments) and returns the summary of `bedding --json collect` without its timing fields.
@@ -85,7 +38,7 @@ pub fn collect<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let settings = crate::config::call_settings(config, seed);
     let target = target.map(|t| t.str().map(|s| s.to_string())).transpose()?;
-    let flags = CollectFlags {
+    let request = CollectRequest {
         target,
         rollouts,
         poses,
@@ -95,7 +48,7 @@ pub fn collect<'py>(
         vary_body,
         shard,
     };
-    let job = job(settings, flags).map_err(to_py)?;
+    let job = request.into_job(settings).map_err(to_py)?;
     let reporter = Reporter::new(progress);
     let end = py.detach(|| {
         catch(|| {

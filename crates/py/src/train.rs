@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
+use bedding::train::supervised::{SupervisedJob, train_supervised};
 use policy::supervised::TrainConfig;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -83,13 +83,7 @@ pub fn train<'py>(
     })?;
     reporter.finish(py)?;
     let done = done
-        .map_err(|e| match e {
-            SupervisedError::TooFewPairs { .. } => {
-                anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
-            }
-            SupervisedError::Train(other) => bedding::messages::train_error(other),
-            other => anyhow::Error::new(other),
-        })
+        .map_err(bedding::messages::supervised_error)
         .map_err(to_py)?;
     let (model, trained) = (&done.model, &done.trained);
     let last = *trained.log.last().expect("at least one epoch");

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use bedding::train::ppo::{PpoEnd, PpoJob, train_ppo as run_ppo};
-use policy::ppo::{PpoConfig, Preset};
+use bedding::train::ppo::{PpoEnd, PpoRequest, train_ppo as run_ppo};
+use policy::ppo::Preset;
 use pyo3::prelude::*;
 
 use crate::config::PyConfig;
@@ -36,11 +36,7 @@ pub fn train_ppo<'py>(
     config: Option<PyRef<'_, PyConfig>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut settings = crate::config::call_settings(config, seed);
-    settings.validate().map_err(to_py)?;
-    if let Some(t) = target {
-        settings.target = bedding::messages::parse_target(&t.str()?.to_string()).map_err(to_py)?;
-    }
+    let settings = crate::config::call_settings(config, seed);
     let preset = match preset {
         "tuned" => Preset::Tuned,
         "paper" => Preset::Paper,
@@ -50,25 +46,19 @@ pub fn train_ppo<'py>(
             )));
         }
     };
-    let mut ppo_config = PpoConfig::preset(preset);
-    if let Some(b) = batch_rollouts {
-        ppo_config.rollouts_per_iteration = b;
-    }
-    if let Some(e) = ppo_epochs {
-        ppo_config.epochs = e;
-    }
-    let out = out.unwrap_or_else(|| PathBuf::from(format!("ppo-{}.safetensors", settings.target)));
-    let job = PpoJob {
-        target: settings.target,
+    let target = target.map(|t| t.str().map(|s| s.to_string())).transpose()?;
+    let job = PpoRequest {
+        target,
         preset,
-        config: ppo_config,
-        seed: settings.seed,
-        task: settings.task(),
+        batch_rollouts,
+        ppo_epochs,
         rollouts,
         checkpoint_every,
         out,
         resume,
-    };
+    }
+    .into_job(settings)
+    .map_err(to_py)?;
     let reporter = Reporter::new(progress);
     let done = py.detach(|| {
         catch(|| {

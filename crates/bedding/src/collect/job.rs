@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use task::{PoseMode, SceneSpec};
 
 use super::plan::{Limit, Plan, Shard};
@@ -29,6 +29,67 @@ pub struct CollectJob {
     pub out: PathBuf,
     /// Continue the file if it exists (a missing file starts afresh); without it the file must not exist.
     pub resume: bool,
+}
+
+/// What a front end asks to collect, as the flags of `bedding collect` give it (the Python `collect` takes the same
+/// arguments); [`CollectRequest::into_job`] applies the command line's defaults and rules.
+#[derive(Clone, Debug, Default)]
+pub struct CollectRequest {
+    /// `--target`: a name, alias or code (default: the configuration's).
+    pub target: Option<String>,
+    /// `--rollouts`: the rollout budget (default 5000 when neither it nor `poses` is given).
+    pub rollouts: Option<u64>,
+    /// `--poses`: the pose count instead of a budget.
+    pub poses: Option<u64>,
+    /// `--out` (default: [`CollectJob::default_out`]).
+    pub out: Option<PathBuf>,
+    /// `--resume`.
+    pub resume: bool,
+    /// `--vary-blanket`.
+    pub vary_blanket: bool,
+    /// `--vary-body`.
+    pub vary_body: bool,
+    /// `--shard K/N`.
+    pub shard: Option<String>,
+}
+
+/// The rollout budget of a collection given neither a budget nor a pose count (the paper's 5000).
+pub const DEFAULT_ROLLOUTS: u64 = 5000;
+
+impl CollectRequest {
+    /// The job of this request over `config`, with the command line's one-line errors.
+    pub fn into_job(self, mut config: Config) -> Result<CollectJob> {
+        if let Some(t) = &self.target {
+            config.target = crate::messages::parse_target(t)?;
+        }
+        let shard = match &self.shard {
+            Some(s) => crate::messages::parse_shard(s)?,
+            None => Shard::WHOLE,
+        };
+        let limit = match (self.poses, self.rollouts) {
+            (Some(_), Some(_)) => {
+                bail!("the argument '--rollouts <ROLLOUTS>' cannot be used with '--poses <POSES>'")
+            }
+            (Some(p), None) => Limit::Poses(p),
+            (None, Some(b)) => Limit::Rollouts(b),
+            (None, None) if shard.count > 1 => {
+                bail!("--shard needs --poses P: a rollout budget cannot be split exactly")
+            }
+            (None, None) => Limit::Rollouts(DEFAULT_ROLLOUTS),
+        };
+        let out = self
+            .out
+            .unwrap_or_else(|| CollectJob::default_out(&config, shard));
+        Ok(CollectJob {
+            config,
+            limit,
+            shard,
+            vary_blanket: self.vary_blanket,
+            vary_body: self.vary_body,
+            out,
+            resume: self.resume,
+        })
+    }
 }
 
 impl CollectJob {

@@ -48,7 +48,9 @@ pub mod plan;
 mod protocol;
 
 pub use config::{CollectConfig, CollectError, MAX_POPULATION};
-pub use job::{CollectEnd, CollectJob, CollectProgress, collect_to_file};
+pub use job::{
+    CollectEnd, CollectJob, CollectProgress, CollectRequest, DEFAULT_ROLLOUTS, collect_to_file,
+};
 pub use merge::{MergeError, MergeSummary, Merged, merge_shards, merge_to_file};
 pub use plan::{Limit, Plan, Shard};
 pub use protocol::{

@@ -17,6 +17,7 @@ use policy::ppo::{
 use serde::{Deserialize, Serialize};
 use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
 
+use crate::config::Config;
 use crate::dataset::pose_seed;
 use crate::ppo_model::PpoModel;
 use crate::stop::StopToken;
@@ -141,6 +142,59 @@ pub fn read_checkpoint(
         return Err(ResumeError::OtherSimulator);
     }
     Ok(c.run)
+}
+
+/// What a front end asks PPO to train, as the flags of `bedding train --algo ppo` give it (the Python `train_ppo`
+/// takes the same arguments); [`PpoRequest::into_job`] applies the command line's defaults.
+#[derive(Clone, Debug)]
+pub struct PpoRequest {
+    /// `--target`: a name, alias or code (default: the configuration's).
+    pub target: Option<String>,
+    /// `--preset`.
+    pub preset: Preset,
+    /// `--batch-rollouts`: rollouts per iteration instead of the preset's.
+    pub batch_rollouts: Option<u32>,
+    /// `--ppo-epochs`: epochs per iteration instead of the preset's.
+    pub ppo_epochs: Option<u32>,
+    /// `--rollouts`.
+    pub rollouts: u64,
+    /// `--checkpoint-every`.
+    pub checkpoint_every: u32,
+    /// `--out` (default: `ppo-<target>.safetensors`).
+    pub out: Option<PathBuf>,
+    /// `--resume`.
+    pub resume: bool,
+}
+
+impl PpoRequest {
+    /// The job of this request over `config` (validated first); the PPO settings are validated by [`train_ppo`].
+    pub fn into_job(self, mut config: Config) -> Result<PpoJob> {
+        config.validate()?;
+        if let Some(t) = &self.target {
+            config.target = crate::messages::parse_target(t)?;
+        }
+        let mut ppo_config = PpoConfig::preset(self.preset);
+        if let Some(b) = self.batch_rollouts {
+            ppo_config.rollouts_per_iteration = b;
+        }
+        if let Some(e) = self.ppo_epochs {
+            ppo_config.epochs = e;
+        }
+        let out = self
+            .out
+            .unwrap_or_else(|| PathBuf::from(format!("ppo-{}.safetensors", config.target)));
+        Ok(PpoJob {
+            target: config.target,
+            preset: self.preset,
+            config: ppo_config,
+            seed: config.seed,
+            task: config.task(),
+            rollouts: self.rollouts,
+            checkpoint_every: self.checkpoint_every,
+            out,
+            resume: self.resume,
+        })
+    }
 }
 
 /// What a PPO run trains and where it writes.

@@ -14,9 +14,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use bedding::collect::{
-    CollectEnd, CollectJob, CollectProgress, Limit, Plan, Shard, collect_to_file,
+    CollectEnd, CollectJob, CollectProgress, CollectRequest, Limit, Plan, collect_to_file,
 };
 use bedding::config::Config;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -57,35 +57,18 @@ pub struct CollectArgs {
 }
 
 /// The collection job of the flags over `config` (target, plan, output path), validated.
-pub(crate) fn job(mut config: Config, args: &CollectArgs) -> Result<CollectJob> {
-    if let Some(t) = &args.target {
-        config.target = bedding::messages::parse_target(t)?;
-    }
-    let shard = match &args.shard {
-        Some(s) => bedding::messages::parse_shard(s)?,
-        None => Shard::WHOLE,
-    };
-    let limit = match (args.poses, args.rollouts) {
-        (Some(p), _) => Limit::Poses(p),
-        (None, Some(b)) => Limit::Rollouts(b),
-        (None, None) if shard.count > 1 => {
-            bail!("--shard needs --poses P: a rollout budget cannot be split exactly")
-        }
-        (None, None) => Limit::Rollouts(5000),
-    };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| CollectJob::default_out(&config, shard));
-    Ok(CollectJob {
-        config,
-        limit,
-        shard,
+pub(crate) fn job(config: Config, args: &CollectArgs) -> Result<CollectJob> {
+    CollectRequest {
+        target: args.target.clone(),
+        rollouts: args.rollouts,
+        poses: args.poses,
+        out: args.out.clone(),
+        resume: args.resume,
         vary_blanket: args.vary_blanket,
         vary_body: args.vary_body,
-        out,
-        resume: args.resume,
-    })
+        shard: args.shard.clone(),
+    }
+    .into_job(config)
 }
 
 /// Runs `bedding collect`.

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::Result;
 use bedding::config::Config;
 use bedding::stop::StopToken;
-use bedding::train::supervised::{SupervisedError, SupervisedJob, train_supervised};
+use bedding::train::supervised::{SupervisedJob, train_supervised};
 use policy::supervised::TrainConfig;
 use serde_json::json;
 
@@ -95,13 +95,8 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         seed: config.seed,
     };
     let t0 = Instant::now();
-    let done = train_supervised(&job, &StopToken::new(), |_| {}).map_err(|e| match e {
-        SupervisedError::TooFewPairs { .. } => {
-            anyhow::anyhow!("{e}: lower --min-reward, collect more, or use --holdout 0")
-        }
-        SupervisedError::Train(other) => bedding::messages::train_error(other),
-        other => anyhow::Error::new(other),
-    })?;
+    let done = train_supervised(&job, &StopToken::new(), |_| {})
+        .map_err(bedding::messages::supervised_error)?;
     let seconds = t0.elapsed().as_secs_f64();
     let (model, trained, log_file) = (&done.model, &done.trained, &done.log_path);
     let last = *trained.log.last().expect("at least one epoch");

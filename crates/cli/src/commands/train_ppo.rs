@@ -11,10 +11,10 @@ use std::time::Instant;
 
 use anyhow::Result;
 use bedding::config::Config;
-use bedding::train::ppo::{PpoEnd, PpoJob, train_ppo};
+use bedding::train::ppo::{PpoEnd, PpoJob, PpoRequest, train_ppo};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use policy::ppo::{PpoConfig, Preset};
+use policy::ppo::Preset;
 use serde_json::json;
 
 use super::train::{MlpFlags, TrainArgs};
@@ -113,34 +113,18 @@ pub fn dispatch(config: Config, args: &TrainCli, json_output: bool) -> Result<Ex
 
 /// The PPO job of the flags over `config` (target, preset with overrides, output path); the settings are
 /// validated by [`train_ppo`].
-pub(crate) fn job(mut config: Config, args: &TrainCli) -> Result<PpoJob> {
-    config.validate()?;
-    if let Some(t) = &args.target {
-        config.target = bedding::messages::parse_target(t)?;
-    }
-    let preset: Preset = args.preset.into();
-    let mut ppo_config = PpoConfig::preset(preset);
-    if let Some(b) = args.batch_rollouts {
-        ppo_config.rollouts_per_iteration = b;
-    }
-    if let Some(e) = args.ppo_epochs {
-        ppo_config.epochs = e;
-    }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("ppo-{}.safetensors", config.target)));
-    Ok(PpoJob {
-        target: config.target,
-        preset,
-        config: ppo_config,
-        seed: config.seed,
-        task: config.task(),
+pub(crate) fn job(config: Config, args: &TrainCli) -> Result<PpoJob> {
+    PpoRequest {
+        target: args.target.clone(),
+        preset: args.preset.into(),
+        batch_rollouts: args.batch_rollouts,
+        ppo_epochs: args.ppo_epochs,
         rollouts: args.rollouts,
         checkpoint_every: args.checkpoint_every,
-        out,
+        out: args.out.clone(),
         resume: args.resume,
-    })
+    }
+    .into_job(config)
 }
 
 /// Runs `bedding train --algo ppo`.

@@ -2,8 +2,8 @@
 //! (`crate::font`).
 
 use tiny_skia::{
-    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect,
-    Stroke, StrokeDash, Transform,
+    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, PixmapPaint,
+    PremultipliedColorU8, Rect, Stroke, StrokeDash, Transform,
 };
 
 use crate::font;
@@ -103,6 +103,35 @@ pub(crate) fn stroke_rect(
             None,
         );
     }
+}
+
+/// Draws `panel` onto `canvas` with its top-left corner at `top_left_px` (whole pixels) and frames it with a
+/// 1 px line half a pixel outside its `size_px`.
+pub(crate) fn place_framed(
+    canvas: &mut Pixmap,
+    panel: &Pixmap,
+    top_left_px: (f32, f32),
+    size_px: (f32, f32),
+    frame: Color,
+) {
+    let (left, top) = top_left_px;
+    canvas.draw_pixmap(
+        left as i32,
+        top as i32,
+        panel.as_ref(),
+        &PixmapPaint::default(),
+        Transform::identity(),
+        None,
+    );
+    stroke_rect(
+        canvas,
+        left - 0.5,
+        top - 0.5,
+        size_px.0 + 1.0,
+        size_px.1 + 1.0,
+        1.0,
+        frame,
+    );
 }
 
 /// Fills a disc.

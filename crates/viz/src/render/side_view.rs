@@ -169,21 +169,11 @@ impl SideView {
             None,
         );
         self.draw_labels(&mut panel, picture);
-        canvas_pixmap.draw_pixmap(
-            self.panel_left_px as i32,
-            self.panel_top_px as i32,
-            panel.as_ref(),
-            &PixmapPaint::default(),
-            Transform::identity(),
-            None,
-        );
-        canvas::stroke_rect(
+        canvas::place_framed(
             canvas_pixmap,
-            self.panel_left_px - 0.5,
-            self.panel_top_px - 0.5,
-            self.panel_width_px + 1.0,
-            self.panel_height_px + 1.0,
-            1.0,
+            &panel,
+            (self.panel_left_px, self.panel_top_px),
+            (self.panel_width_px, self.panel_height_px),
             MATTRESS_EDGE.opaque(),
         );
         Ok(())

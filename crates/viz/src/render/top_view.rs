@@ -129,21 +129,11 @@ impl TopView {
         let release = self.to_panel_px(picture.release_m[0], picture.release_m[1]);
         canvas::draw_arrow(&mut panel, grasp, release, ARROW);
         self.draw_orientation_labels(&mut panel, picture.bed_half_extent_m);
-        canvas_pixmap.draw_pixmap(
-            self.panel_left_px as i32,
-            self.panel_top_px as i32,
-            panel.as_ref(),
-            &PixmapPaint::default(),
-            Transform::identity(),
-            None,
-        );
-        canvas::stroke_rect(
+        canvas::place_framed(
             canvas_pixmap,
-            self.panel_left_px - 0.5,
-            self.panel_top_px - 0.5,
-            self.panel_width_px + 1.0,
-            self.panel_height_px + 1.0,
-            1.0,
+            &panel,
+            (self.panel_left_px, self.panel_top_px),
+            (self.panel_width_px, self.panel_height_px),
             MATTRESS_EDGE.opaque(),
         );
         Ok(())
