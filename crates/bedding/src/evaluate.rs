@@ -96,8 +96,8 @@ pub struct Episode {
     pub pose_seed: u64,
     /// The observation the policy saw.
     pub observation: [f32; 12],
-    /// The action taken (normalised units).
-    pub action: [f32; 4],
+    /// The action taken (normalised units, as many as its space has).
+    pub action: Vec<f32>,
     /// Reward terms.
     pub reward: Reward,
     /// Point counts.
@@ -278,7 +278,7 @@ mod tests {
             episode: 0,
             pose_seed: 0,
             observation: [0.0; 12],
-            action: [0.0; 4],
+            action: vec![0.0; 4],
             reward: Reward {
                 total: reward,
                 ..Reward::default()

@@ -13,7 +13,7 @@
 
 use human::Target;
 use serde::{Deserialize, Serialize};
-use task::{Action, OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
+use task::{Action, ActionSpace, OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 
 use crate::model_codec::{CodecError, Container, TensorRef};
 
@@ -63,6 +63,11 @@ pub struct ModelMetadata {
     pub bedding_version: String,
     /// The body part the policy uncovers.
     pub target: Target,
+    /// The space of the actions the network outputs (its last layer is this space's dimension wide). Left out
+    /// of the file for `pull`, so files written before action spaces existed read as `pull` and pull models
+    /// keep their bytes.
+    #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
+    pub action_space: ActionSpace,
     /// Layer widths, [`LAYER_SIZES`].
     pub architecture: Vec<usize>,
     /// Activation of each layer, [`ACTIVATIONS`].
@@ -99,6 +104,7 @@ impl ModelMetadata {
             format_version: MODEL_FORMAT_VERSION,
             bedding_version: env!("CARGO_PKG_VERSION").to_string(),
             target,
+            action_space: ActionSpace::Pull,
             architecture: LAYER_SIZES.to_vec(),
             activations: ACTIVATIONS.to_vec(),
             normalisation,
@@ -177,7 +183,7 @@ impl Model {
     pub fn act(&self, observation: &Observation) -> Result<Action, ModelError> {
         let y = self.mlp.predict(&observation.0)?;
         // tanh keeps every component in [-1, 1], so this cannot fail for finite weights and inputs.
-        Action::new(y).map_err(|e| {
+        Action::in_space(self.metadata.action_space, &y).map_err(|e| {
             ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
                 "network output: {e}"
             )))
@@ -277,6 +283,14 @@ fn check_metadata(m: &ModelMetadata) -> Result<(), ModelError> {
         return bad(format!(
             "format {:?} version {}, expected {MODEL_FORMAT:?} version {MODEL_FORMAT_VERSION}",
             m.format, m.format_version
+        ));
+    }
+    if m.architecture.last() != Some(&m.action_space.dim()) {
+        return bad(format!(
+            "architecture {:?} does not end in the {} outputs of action space {}",
+            m.architecture,
+            m.action_space.dim(),
+            m.action_space
         ));
     }
     if m.architecture != LAYER_SIZES {

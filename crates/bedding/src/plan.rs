@@ -26,7 +26,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use task::seeds::STREAM_PLAN;
-use task::{Action, Observation, Scene, rollout};
+use task::{Action, ActionSpace, Observation, Scene, rollout};
 
 use crate::collect::MAX_POPULATION;
 use crate::policy::{EpisodeSeeds, Played, Policy, PolicyError};
@@ -210,7 +210,10 @@ pub fn plan(
         let n = room.min(lambda) as usize;
         let actions = candidates[..n]
             .iter()
-            .map(|c| Action::from_f64(c).map_err(|e| PlanError::Action(e.to_string())))
+            .map(|c| {
+                Action::from_f64(warm_start.space(), c)
+                    .map_err(|e| PlanError::Action(e.to_string()))
+            })
             .collect::<Result<Vec<Action>, PlanError>>()?;
         let played: Vec<Played> = actions.par_iter().map(|a| simulate(scene, a)).collect();
         for (j, p) in played.iter().enumerate() {
@@ -249,8 +252,13 @@ pub fn plan(
     })
 }
 
-/// The warm start without a policy: grasp and release at the bed centre.
+/// The warm start without a policy: grasp and release at the bed centre (a pull's components).
 pub const CENTRE: [f32; 4] = [0.0; 4];
+
+/// The warm start without a policy in `space`: every point at the bed centre.
+pub fn centre(space: ActionSpace) -> Action {
+    Action::in_space(space, &vec![0.0; space.dim()]).expect("the bed centre is in range")
+}
 
 /// The planner as a policy: each episode plans on its scene from the wrapped policy's action (or [`CENTRE`]),
 /// with CMA-ES seeded by the episode's pose seed.
@@ -262,15 +270,17 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// The warm-start action for `observation` (the wrapped policy's, seeded with `seed`, or [`CENTRE`]).
+    /// The warm-start action for `observation` (the wrapped policy's, seeded with `seed`, or [`centre`] of
+    /// `space`).
     pub fn warm_start_action(
         &self,
         observation: &Observation,
         seed: u64,
+        space: ActionSpace,
     ) -> Result<Action, PolicyError> {
         match &self.warm_start {
             Some(p) => p.act(observation, seed),
-            None => Action::new(CENTRE).map_err(|e| PolicyError(e.to_string())),
+            None => Ok(centre(space)),
         }
     }
 }
@@ -289,7 +299,11 @@ impl Policy for Planner {
         ))
     }
     fn play(&self, scene: &Scene, episode: &EpisodeSeeds) -> Result<Played, PolicyError> {
-        let warm = self.warm_start_action(&scene.observation, episode.pose_seed)?;
+        let warm = self.warm_start_action(
+            &scene.observation,
+            episode.pose_seed,
+            scene.config.rollout.action_space,
+        )?;
         let r = plan(
             scene,
             &warm,

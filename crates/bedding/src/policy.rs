@@ -18,7 +18,8 @@ use human::Target;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use task::{
-    Action, Counts, Metrics, Observation, Outcome, OutcomeKind, Reward, Rollout, Scene, rollout,
+    Action, ActionSpace, Counts, Metrics, Observation, Outcome, OutcomeKind, Reward, Rollout,
+    Scene, rollout,
 };
 
 use crate::collect::{CollectConfig, PoseRun};
@@ -47,8 +48,8 @@ pub struct EpisodeSeeds {
 /// What one episode of a policy gave (for the oracle, its best rollout).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Played {
-    /// The action taken (normalised units).
-    pub action: [f32; 4],
+    /// The action taken (normalised units, as many as its space has).
+    pub action: Vec<f32>,
     /// Reward terms.
     pub reward: Reward,
     /// Point counts.
@@ -88,7 +89,7 @@ impl Played {
     /// The episode result of one rollout.
     pub fn of_rollout(r: &Rollout) -> Played {
         Played {
-            action: r.action.unit(),
+            action: r.action.unit().to_vec(),
             reward: r.reward,
             counts: r.counts,
             metrics: r.metrics,
@@ -139,9 +140,12 @@ impl Policy for PpoPolicy {
     }
 }
 
-/// Uniform random actions (the floor).
+/// Uniform random actions of one space (the floor).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct RandomPolicy;
+pub struct RandomPolicy {
+    /// The space the actions are drawn in (the configuration's `rollout.action_space`).
+    pub space: ActionSpace,
+}
 
 impl Policy for RandomPolicy {
     fn name(&self) -> &'static str {
@@ -150,8 +154,10 @@ impl Policy for RandomPolicy {
     fn act(&self, _observation: &Observation, seed: u64) -> Result<Action, PolicyError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(STREAM_RANDOM_POLICY);
-        let unit: [f32; 4] = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
-        Action::new(unit).map_err(|e| PolicyError(e.to_string()))
+        let unit: Vec<f32> = (0..self.space.dim())
+            .map(|_| rng.random_range(-1.0f32..=1.0))
+            .collect();
+        Action::in_space(self.space, &unit).map_err(|e| PolicyError(e.to_string()))
     }
 }
 
@@ -175,8 +181,13 @@ impl Policy for Oracle {
     fn play(&self, scene: &Scene, episode: &EpisodeSeeds) -> Result<Played, PolicyError> {
         let error = |e: &dyn std::fmt::Display| PolicyError(e.to_string());
         // PoseRun derives its pose seed as pose_seed(plan_seed, index): the scene's.
-        let mut run =
-            PoseRun::new(&self.collect, episode.plan_seed, episode.index).map_err(|e| error(&e))?;
+        let mut run = PoseRun::new(
+            &self.collect,
+            scene.config.rollout.action_space,
+            episode.plan_seed,
+            episode.index,
+        )
+        .map_err(|e| error(&e))?;
         debug_assert_eq!(run.summary().pose_seed, episode.pose_seed);
         let mut best: Option<RolloutRecord> = None;
         loop {
@@ -253,6 +264,16 @@ pub enum LoadError {
         /// The requested target.
         requested: Target,
     },
+    /// The model acts in another action space than the one asked for ([`LoadOptions::action_space`]).
+    #[error("{path}: the model acts in action space {model}, not {requested}")]
+    WrongActionSpace {
+        /// The path.
+        path: String,
+        /// The model's space.
+        model: ActionSpace,
+        /// The requested space.
+        requested: ActionSpace,
+    },
     /// Sampling was asked for a deterministic (MLP) model ([`LoadOptions::sample`]).
     #[error("an MLP policy is deterministic: sampling needs a PPO model")]
     SampleNeedsPpo,
@@ -285,6 +306,14 @@ impl ModelFile {
         })
     }
 
+    /// The action space the model acts in.
+    pub fn action_space(&self) -> ActionSpace {
+        match self {
+            ModelFile::Mlp(m) => m.metadata().action_space,
+            ModelFile::Ppo(m) => m.metadata().action_space,
+        }
+    }
+
     /// The target the model was trained for.
     pub fn target(&self) -> Target {
         match self {
@@ -301,6 +330,8 @@ pub struct LoadOptions {
     pub target: Option<Target>,
     /// Sample PPO actions instead of taking the mean (an error for an MLP).
     pub sample: bool,
+    /// Refuse a model of another action space (the configuration's `rollout.action_space`).
+    pub action_space: Option<ActionSpace>,
 }
 
 /// Loads a model file of either format as a policy (the one loader of `eval`, `act` and the pipeline).
@@ -312,6 +343,15 @@ pub fn load_policy(path: &Path, options: LoadOptions) -> Result<Box<dyn Policy>,
         return Err(LoadError::WrongTarget {
             path: path.display().to_string(),
             model: file.target(),
+            requested,
+        });
+    }
+    if let Some(requested) = options.action_space
+        && file.action_space() != requested
+    {
+        return Err(LoadError::WrongActionSpace {
+            path: path.display().to_string(),
+            model: file.action_space(),
             requested,
         });
     }

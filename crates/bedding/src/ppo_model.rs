@@ -7,7 +7,7 @@ use human::Target;
 use policy::ppo::{Actor, Ppo, PpoConfig, PpoError, Preset};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
-use task::{Action, Observation};
+use task::{Action, ActionSpace, Observation};
 
 use crate::model_codec::{CodecError, Container, TensorRef};
 
@@ -28,6 +28,10 @@ pub struct PpoModelMetadata {
     pub bedding_version: String,
     /// The body part the policy uncovers.
     pub target: Target,
+    /// The space of the actor's actions. Left out of the file for `pull`, so files written before action spaces
+    /// existed read as `pull` and pull models keep their bytes.
+    #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
+    pub action_space: ActionSpace,
     /// The preset the run started from, if any.
     pub preset: Option<Preset>,
     /// The hyperparameters.
@@ -63,6 +67,7 @@ impl PpoModel {
                 format_version: PPO_MODEL_FORMAT_VERSION,
                 bedding_version: env!("CARGO_PKG_VERSION").into(),
                 target,
+                action_space: ActionSpace::Pull,
                 preset,
                 config: run.config().clone(),
                 seed: run.seed(),
@@ -87,7 +92,8 @@ impl PpoModel {
     /// The deterministic action (squashed mean).
     pub fn act(&self, observation: &Observation) -> Result<Action, PpoError> {
         let a = self.actor.mean_action(&observation.0)?;
-        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
+        Action::in_space(self.metadata.action_space, &a)
+            .map_err(|e| PpoError::Format(format!("actor output: {e}")))
     }
 
     /// A sampled action (the reference's RLlib `compute_action` with exploration).
@@ -97,7 +103,8 @@ impl PpoModel {
         rng: &mut impl Rng,
     ) -> Result<Action, PpoError> {
         let a = self.actor.sample_action(&observation.0, rng)?;
-        Action::new(a).map_err(|e| PpoError::Format(format!("actor output: {e}")))
+        Action::in_space(self.metadata.action_space, &a)
+            .map_err(|e| PpoError::Format(format!("actor output: {e}")))
     }
 
     /// The file's bytes.
@@ -130,6 +137,14 @@ impl PpoModel {
             )));
         }
         metadata.config.validate()?;
+        if metadata.action_space.dim() != policy::ACTION_DIM {
+            return Err(PpoError::Format(format!(
+                "the actor has {} outputs; action space {} needs {}",
+                policy::ACTION_DIM,
+                metadata.action_space,
+                metadata.action_space.dim()
+            )));
+        }
         let map = container.all_tensors().map_err(format_error)?;
         let actor = Actor::from_named(metadata.config.log_std, metadata.config.squash, &map)?;
         Ok(PpoModel { actor, metadata })

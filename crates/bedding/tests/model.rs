@@ -95,10 +95,13 @@ fn a_saved_model_loads_to_bitwise_identical_outputs() {
             m.mlp().parameters().unwrap()
         );
         let (a, b) = (
-            m.act(&observation()).unwrap().unit(),
-            back.act(&observation()).unwrap().unit(),
+            m.act(&observation()).unwrap().unit().to_vec(),
+            back.act(&observation()).unwrap().unit().to_vec(),
         );
-        assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits));
+        assert_eq!(
+            a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
         assert_eq!(
             back.to_bytes().unwrap(),
             bytes,
@@ -326,7 +329,7 @@ proptest! {
         bytes[p] = byte;
         bytes.truncate(bytes.len() - cut % 3);
         if let Ok(m) = Model::from_bytes(&bytes) {
-            let a = m.act(&observation()).unwrap().unit();
+            let a = m.act(&observation()).unwrap().unit().to_vec();
             prop_assert!(a.iter().all(|v| v.is_finite()));
         }
     }

@@ -26,6 +26,10 @@ pub struct Args {
     /// Master seed (overrides the config's `seed`).
     #[arg(long, global = true)]
     pub seed: Option<u64>,
+    /// Action space (overrides the config's `rollout.action_space`): pull (gx,gy,rx,ry; the paper's), via-point
+    /// (gx,gy,vx,vy,rx,ry: through a via point) or two-pulls (two pulls in sequence, 8 numbers); docs/ACTIONS.md.
+    #[arg(long, global = true, value_name = "SPACE")]
+    pub action_space: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     pub threads: Option<usize>,

@@ -40,7 +40,8 @@ fn act_gives_the_grasp_and_release_in_metres() {
     let action = model
         .act(&bedding::observation::parse_observation(OBS).unwrap())
         .unwrap()
-        .unit();
+        .unit()
+        .to_vec();
     let got: Vec<f32> = serde_json::from_value(v["action"].clone()).unwrap();
     assert_eq!(
         got,

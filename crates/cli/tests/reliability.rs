@@ -78,6 +78,7 @@ fn header(target: Target) -> Header {
         shard: [0, 1],
         vary_blanket: false,
         vary_body: false,
+        action_space: task::ActionSpace::Pull,
         config_hash: "0000000000000000".into(),
         config: serde_json::json!({}),
     }
@@ -94,7 +95,7 @@ fn record(pose: u64, candidate: u32) -> RolloutRecord {
         observation: [
             0.1, 0.2, 2.9, -0.1, 0.2, -2.9, 0.3, -0.3, 2.7, -0.3, -0.3, -2.7,
         ],
-        action: [0.1, 0.2, -0.1, -0.2],
+        action: vec![0.1, 0.2, -0.1, -0.2],
         reward: Reward {
             total: 95.0,
             ..Reward::default()

@@ -30,6 +30,7 @@ fn write_data(path: &Path, poses: u64) {
         shard: [0, 1],
         vary_blanket: false,
         vary_body: false,
+        action_space: task::ActionSpace::Pull,
         config_hash: "0000000000000000".into(),
         config: serde_json::json!({}),
     };
@@ -55,7 +56,7 @@ fn write_data(path: &Path, poses: u64) {
                 candidate: c as u32,
                 evaluation: c as u32,
                 observation,
-                action: a,
+                action: a.to_vec(),
                 reward: Reward {
                     total: reward,
                     ..Reward::default()

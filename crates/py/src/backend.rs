@@ -94,9 +94,15 @@ pub fn load_model_policy(
     path: &Path,
     target: Option<&str>,
     sample: bool,
+    action_space: Option<task::ActionSpace>,
 ) -> Result<Box<dyn Policy>> {
     let target = target.map(bedding::messages::parse_target).transpose()?;
-    bedding::policy::load_policy(path, LoadOptions { target, sample }).map_err(load_error)
+    let options = LoadOptions {
+        target,
+        sample,
+        action_space,
+    };
+    bedding::policy::load_policy(path, options).map_err(load_error)
 }
 
 /// A policy the Python object can own (a Python class must be `Send`; [`Policy`] only asks for `Sync`).
@@ -114,7 +120,7 @@ pub struct LoadedPolicy {
 pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
     // The library's loader checks the file and the target (and words the errors); the owned copy below is the same
     // file, read again, as a value a Python object can hold.
-    load_model_policy(path, target, false)?;
+    load_model_policy(path, target, false, None)?;
     let file = ModelFile::read(path).map_err(load_error)?;
     Ok(match file {
         ModelFile::Mlp(model) => LoadedPolicy {

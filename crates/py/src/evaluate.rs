@@ -47,7 +47,9 @@ fn report_json(
         ("model", None) => {
             anyhow::bail!(bedding::messages::MODEL_POLICY_NEEDS_A_MODEL)
         }
-        ("model", Some(path)) => backend::load_model_policy(path, target, sample)?,
+        ("model", Some(path)) => {
+            backend::load_model_policy(path, target, sample, Some(config.rollout.action_space))?
+        }
         (_, Some(_)) => anyhow::bail!("--model is only used with --policy model"),
         (kind, None) => {
             if let Some(t) = target {
@@ -59,7 +61,9 @@ fn report_json(
                         .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?,
                 )
             } else {
-                Box::new(RandomPolicy)
+                Box::new(RandomPolicy {
+                    space: config.rollout.action_space,
+                })
             }
         }
     };

@@ -6,15 +6,15 @@ use std::sync::Arc;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use task::{Action, Counts, Outcome, Phase, Rollout, Scene};
+use task::{Action, ActionSpace, Counts, Outcome, Phase, Rollout, Scene};
 
 use crate::arrays::{array_n3, picture_array};
 use crate::errors::value_error;
 use crate::parallel::{PyThreadPool, map_interruptible};
 use crate::scene_value::PyScene;
 
-/// Parses one action with the command line's message (`--action: ...`).
-pub fn parse_action(action: &Bound<'_, PyAny>) -> PyResult<Action> {
+/// Parses one action of `space` with the command line's message (`--action: ...`).
+pub fn parse_action(action: &Bound<'_, PyAny>, space: ActionSpace) -> PyResult<Action> {
     let values: Vec<f32> = action.extract().or_else(|_| {
         // A numpy array of another dtype or shape: let numpy flatten and convert it.
         let np = action.py().import("numpy")?;
@@ -23,24 +23,20 @@ pub fn parse_action(action: &Bound<'_, PyAny>) -> PyResult<Action> {
             .call_method0("tolist")?
             .extract()
     })?;
-    let unit: [f32; 4] = values.as_slice().try_into().map_err(|_| {
-        value_error(format!(
-            "--action: {}",
-            task::ActionError::WrongCount(values.len())
-        ))
-    })?;
-    Action::new(unit).map_err(|e| value_error(format!("--action: {e}")))
+    Action::in_space(space, &values).map_err(|e| value_error(format!("--action: {e}")))
 }
 
-/// Parses an N x 4 array of actions; a bad row names its index.
-pub fn parse_actions(actions: &Bound<'_, PyAny>) -> PyResult<Vec<Action>> {
+/// Parses an N x D array of actions of `space` (D its dimension); a bad row names its index.
+pub fn parse_actions(actions: &Bound<'_, PyAny>, space: ActionSpace) -> PyResult<Vec<Action>> {
     let np = actions.py().import("numpy")?;
     let array = np.call_method1("ascontiguousarray", (actions, "float32"))?;
     let ndim: usize = array.getattr("ndim")?.extract()?;
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
-    if ndim != 2 || shape[1] != 4 {
+    if ndim != 2 || shape[1] != space.dim() {
         return Err(value_error(format!(
-            "actions: expected an N x 4 array (gx, gy, rx, ry per row), got shape {shape:?}"
+            "actions: expected an N x {} array ({} per row, action space {space}), got shape {shape:?}",
+            space.dim(),
+            space.usage()
         )));
     }
     let array: PyReadonlyArray2<'_, f32> = array.extract()?;
@@ -49,7 +45,7 @@ pub fn parse_actions(actions: &Bound<'_, PyAny>) -> PyResult<Vec<Action>> {
         .into_iter()
         .enumerate()
         .map(|(i, row)| {
-            Action::new([row[0], row[1], row[2], row[3]])
+            Action::in_space(space, &row.to_vec())
                 .map_err(|e| value_error(format!("actions row {i}: {e}")))
         })
         .collect()
@@ -83,7 +79,21 @@ pub fn rollout_pairs(
     actions: &Bound<'_, PyAny>,
     pool: Option<&PyThreadPool>,
 ) -> PyResult<Vec<PyRollout>> {
-    let actions = parse_actions(actions)?;
+    // Every scene must take actions of one space, the rows' width.
+    let space = scenes
+        .first()
+        .map(|s| s.scene.config.rollout.action_space)
+        .unwrap_or_default();
+    if let Some(other) = scenes
+        .iter()
+        .map(|s| s.scene.config.rollout.action_space)
+        .find(|&o| o != space)
+    {
+        return Err(value_error(format!(
+            "scenes: action spaces {space} and {other} mixed; one batch takes actions of one space"
+        )));
+    }
+    let actions = parse_actions(actions, space)?;
     if actions.len() != scenes.len() {
         return Err(value_error(format!(
             "actions: {} rows for {} scenes",
@@ -143,7 +153,7 @@ impl PyRollout {
     /// The action, normalised (4 float32).
     #[getter]
     fn action<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
-        PyArray1::from_slice(py, &self.result.action.unit())
+        PyArray1::from_slice(py, self.result.action.unit())
     }
 
     /// Whether the rollout ran to the end ("completed") or blew up ("diverged").

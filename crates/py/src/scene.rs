@@ -225,7 +225,7 @@ impl PyScene {
 
     /// Rolls out one action `(gx, gy, rx, ry)`, each in [-1, 1] (ValueError otherwise), with the GIL released.
     fn rollout(&self, py: Python<'_>, action: &Bound<'_, PyAny>) -> PyResult<PyRollout> {
-        let action = parse_action(action)?;
+        let action = parse_action(action, self.scene.config.rollout.action_space)?;
         let scene = Arc::clone(&self.scene);
         let result = py.detach(|| catch(|| task::rollout(&scene, &action)))?;
         Ok(PyRollout::new(scene, result))
@@ -240,7 +240,7 @@ impl PyScene {
         actions: &Bound<'_, PyAny>,
         pool: Option<&PyThreadPool>,
     ) -> PyResult<Vec<PyRollout>> {
-        let actions = parse_actions(actions)?;
+        let actions = parse_actions(actions, self.scene.config.rollout.action_space)?;
         let scenes = vec![Arc::clone(&self.scene); actions.len()];
         rollout_many(py, &scenes, &actions, pool)
     }

@@ -43,7 +43,7 @@ impl PyPolicy {
         let action = py
             .detach(|| catch(|| self.policy.act(&observation, sample, seed)))?
             .map_err(to_py)?;
-        Ok(PyArray1::from_slice(py, &action.unit()))
+        Ok(PyArray1::from_slice(py, action.unit()))
     }
 
     fn __repr__(&self) -> String {

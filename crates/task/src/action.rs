@@ -1,4 +1,5 @@
-//! The action: a grasp point and a release point on the bed plane, each in normalised units [-1, 1].
+//! The action: normalised bed coordinates in [-1, 1], as many as its [`ActionSpace`] has (4 for the default
+//! `pull`: a grasp point and a release point).
 //!
 //! Out-of-range or non-finite actions are rejected at this boundary with an [`ActionError`]; they are never clamped
 //! silently (docs/REFERENCE.md section 6). The reference environment did not clip either (docs/REFERENCE.md section 6,
@@ -10,23 +11,35 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::Bed;
+use crate::action_space::{ActionSpace, MAX_ACTION_DIM, PullPath};
 
-/// Names of the four action components, for error messages.
+/// Names of the four components of a `pull` action, for error messages.
 pub const ACTION_COMPONENTS: [&str; 4] = ["grasp x", "grasp y", "release x", "release y"];
 
-/// A validated action `(grasp x, grasp y, release x, release y)` in normalised bed units, each in [-1, 1].
+/// A validated action of one [`ActionSpace`]: its [`ActionSpace::dim`] components in normalised bed units, each in
+/// [-1, 1]. Serialised as the bare list of numbers; the count names the space (4, 6 or 8).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "[f32; 4]", into = "[f32; 4]")]
+#[serde(try_from = "Vec<f32>", into = "Vec<f32>")]
 pub struct Action {
-    unit: [f32; 4],
+    space: ActionSpace,
+    /// The components; those past the space's dimension are 0.
+    unit: [f32; MAX_ACTION_DIM],
 }
 
 /// Why an action was rejected.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ActionError {
-    /// The action did not have exactly four components.
-    #[error("expected 4 comma-separated numbers gx,gy,rx,ry, got {0}")]
-    WrongCount(usize),
+    /// The action did not have the space's number of components.
+    #[error("expected {} comma-separated numbers {}, got {got}", .space.dim(), count_hint(*.space))]
+    WrongCount {
+        /// The space the action was meant for.
+        space: ActionSpace,
+        /// How many components it had.
+        got: usize,
+    },
+    /// A list of numbers whose length is no space's dimension.
+    #[error("expected 4, 6 or 8 numbers (action spaces pull, via-point, two-pulls), got {0}")]
+    NoSuchDimension(usize),
     /// A component was not a number.
     #[error("component {index} ({name}) is {text:?}, not a number")]
     NotANumber {
@@ -59,94 +72,136 @@ pub enum ActionError {
     },
 }
 
+/// The part of a count error after the count: the pull's message is the one the paper-era tools printed.
+fn count_hint(space: ActionSpace) -> String {
+    match space {
+        ActionSpace::Pull => space.usage().to_string(),
+        _ => format!("for action space {space} ({})", space.usage()),
+    }
+}
+
 impl Action {
-    /// Builds an action from normalised components, rejecting non-finite values and values outside [-1, 1].
+    /// Builds a `pull` action from normalised components, rejecting non-finite values and values outside [-1, 1].
     pub fn new(unit: [f32; 4]) -> Result<Action, ActionError> {
+        Action::in_space(ActionSpace::Pull, &unit)
+    }
+
+    /// Builds an action of `space` from its normalised components, with the checks of [`Action::new`] and a count
+    /// check.
+    pub fn in_space(space: ActionSpace, unit: &[f32]) -> Result<Action, ActionError> {
+        if unit.len() != space.dim() {
+            return Err(ActionError::WrongCount {
+                space,
+                got: unit.len(),
+            });
+        }
+        let mut stored = [0.0f32; MAX_ACTION_DIM];
         for (index, &value) in unit.iter().enumerate() {
-            let name = ACTION_COMPONENTS[index];
+            let name = space.components()[index];
             if !value.is_finite() {
                 return Err(ActionError::NonFinite { index, name, value });
             }
             if !(-1.0..=1.0).contains(&value) {
                 return Err(ActionError::OutOfRange { index, name, value });
             }
+            stored[index] = value;
         }
-        Ok(Action { unit })
+        Ok(Action {
+            space,
+            unit: stored,
+        })
     }
 
-    /// Builds an action from f64 components (e.g. a CMA-ES candidate), with the same checks as [`Action::new`].
-    pub fn from_f64(unit: &[f64]) -> Result<Action, ActionError> {
-        if unit.len() != 4 {
-            return Err(ActionError::WrongCount(unit.len()));
+    /// Builds an action of `space` from f64 components (e.g. a CMA-ES candidate), with the same checks as
+    /// [`Action::in_space`].
+    pub fn from_f64(space: ActionSpace, unit: &[f64]) -> Result<Action, ActionError> {
+        let unit: Vec<f32> = unit.iter().map(|&v| v as f32).collect();
+        Action::in_space(space, &unit)
+    }
+
+    /// Parses `space.dim()` comma-separated numbers (white space around numbers allowed), e.g. `gx,gy,rx,ry` for
+    /// `pull`.
+    pub fn parse(space: ActionSpace, s: &str) -> Result<Action, ActionError> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        if parts.len() != space.dim() {
+            let got = if s.trim().is_empty() { 0 } else { parts.len() };
+            return Err(ActionError::WrongCount { space, got });
         }
-        Action::new([
-            unit[0] as f32,
-            unit[1] as f32,
-            unit[2] as f32,
-            unit[3] as f32,
-        ])
+        let mut unit = Vec::with_capacity(parts.len());
+        for (index, text) in parts.iter().enumerate() {
+            let name = space.components()[index];
+            // Rust's float parser accepts "inf" and "NaN"; those reach the finiteness check in `in_space`.
+            unit.push(text.parse::<f32>().map_err(|_| ActionError::NotANumber {
+                index,
+                name,
+                text: text.to_string(),
+            })?);
+        }
+        Action::in_space(space, &unit)
     }
 
-    /// The normalised components.
-    pub fn unit(&self) -> [f32; 4] {
-        self.unit
+    /// The space this action belongs to.
+    pub fn space(&self) -> ActionSpace {
+        self.space
     }
 
-    /// The commanded grasp point on the bed plane, metres: (0.44 gx, 1.05 gy) for the default bed.
+    /// The normalised components ([`ActionSpace::dim`] of them).
+    pub fn unit(&self) -> &[f32] {
+        &self.unit[..self.space.dim()]
+    }
+
+    /// The pulls this action commands, in bed metres (one for `pull` and `via-point`, two for `two-pulls`).
+    pub fn pulls(&self, bed: &Bed) -> Vec<PullPath> {
+        self.space.pulls(self.unit(), bed)
+    }
+
+    /// The commanded grasp point of the first pull on the bed plane, metres: (0.44 gx, 1.05 gy) for the default
+    /// bed.
     pub fn grasp_m(&self, bed: &Bed) -> [f32; 2] {
         bed.unit_to_m(self.unit[0], self.unit[1])
     }
 
-    /// The release point on the bed plane, metres.
+    /// The release point of the first pull on the bed plane, metres.
     pub fn release_m(&self, bed: &Bed) -> [f32; 2] {
-        bed.unit_to_m(self.unit[2], self.unit[3])
+        self.pulls(bed)[0].release_m
     }
 }
 
-impl TryFrom<[f32; 4]> for Action {
+impl TryFrom<Vec<f32>> for Action {
     type Error = ActionError;
-    fn try_from(unit: [f32; 4]) -> Result<Self, Self::Error> {
-        Action::new(unit)
+    /// The space is the one whose dimension is the list's length.
+    fn try_from(unit: Vec<f32>) -> Result<Self, Self::Error> {
+        let space =
+            ActionSpace::from_dim(unit.len()).ok_or(ActionError::NoSuchDimension(unit.len()))?;
+        Action::in_space(space, &unit)
     }
 }
 
-impl From<Action> for [f32; 4] {
+impl From<Action> for Vec<f32> {
     fn from(a: Action) -> Self {
-        a.unit
+        a.unit().to_vec()
     }
 }
 
 impl FromStr for Action {
     type Err = ActionError;
 
-    /// Parses `gx,gy,rx,ry` (white space around numbers allowed).
+    /// Parses a `pull` action `gx,gy,rx,ry` ([`Action::parse`] takes the other spaces).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-        if parts.len() != 4 {
-            return Err(ActionError::WrongCount(if s.trim().is_empty() {
-                0
-            } else {
-                parts.len()
-            }));
-        }
-        let mut unit = [0.0f32; 4];
-        for (index, text) in parts.iter().enumerate() {
-            let name = ACTION_COMPONENTS[index];
-            // Rust's float parser accepts "inf" and "NaN"; those reach the finiteness check below.
-            unit[index] = text.parse::<f32>().map_err(|_| ActionError::NotANumber {
-                index,
-                name,
-                text: text.to_string(),
-            })?;
-        }
-        Action::new(unit)
+        Action::parse(ActionSpace::Pull, s)
     }
 }
 
 impl fmt::Display for Action {
+    /// The components, comma-separated (what [`Action::parse`] reads back).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let [a, b, c, d] = self.unit;
-        write!(f, "{a},{b},{c},{d}")
+        for (i, v) in self.unit().iter().enumerate() {
+            if i > 0 {
+                f.write_str(",")?;
+            }
+            write!(f, "{v}")?;
+        }
+        Ok(())
     }
 }
 
@@ -158,6 +213,7 @@ mod tests {
     fn parses_four_numbers() {
         let a: Action = "0.3, 0.5,0,-1".parse().unwrap();
         assert_eq!(a.unit(), [0.3, 0.5, 0.0, -1.0]);
+        assert_eq!(a.space(), ActionSpace::Pull);
     }
 
     #[test]
@@ -180,12 +236,42 @@ mod tests {
         ));
         assert!(matches!(
             "0,0,0".parse::<Action>(),
-            Err(ActionError::WrongCount(3))
+            Err(ActionError::WrongCount { got: 3, .. })
         ));
         assert!(matches!(
             "".parse::<Action>(),
-            Err(ActionError::WrongCount(0))
+            Err(ActionError::WrongCount { got: 0, .. })
         ));
+    }
+
+    #[test]
+    fn the_pull_count_error_is_unchanged_and_the_others_name_their_space() {
+        assert_eq!(
+            "0,0,0".parse::<Action>().unwrap_err().to_string(),
+            "expected 4 comma-separated numbers gx,gy,rx,ry, got 3"
+        );
+        assert_eq!(
+            Action::parse(ActionSpace::ViaPoint, "0,0,0,0")
+                .unwrap_err()
+                .to_string(),
+            "expected 6 comma-separated numbers for action space via-point (gx,gy,vx,vy,rx,ry), got 4"
+        );
+        assert_eq!(
+            Action::in_space(ActionSpace::TwoPulls, &[0.0; 6])
+                .unwrap_err()
+                .to_string(),
+            "expected 8 comma-separated numbers for action space two-pulls \
+             (gx1,gy1,rx1,ry1,gx2,gy2,rx2,ry2), got 6"
+        );
+    }
+
+    #[test]
+    fn a_component_error_names_the_component_of_its_space() {
+        let e = Action::parse(ActionSpace::TwoPulls, "0,0,0,0,0,2,0,0").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "component 5 (grasp 2 y) is 2, outside [-1, 1]"
+        );
     }
 
     #[test]
@@ -196,16 +282,33 @@ mod tests {
         assert_eq!(a.release_m(&bed), [0.22, 0.525]);
     }
 
+    #[test]
+    fn a_list_of_numbers_deserialises_into_the_space_of_its_length() {
+        let a: Action = serde_json::from_str("[0.1,0.2,0.3,0.4,0.5,0.6]").unwrap();
+        assert_eq!(a.space(), ActionSpace::ViaPoint);
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            "[0.1,0.2,0.3,0.4,0.5,0.6]"
+        );
+        let pull: Action = serde_json::from_str("[0.1,0.2,0.3,0.4]").unwrap();
+        assert_eq!(pull, Action::new([0.1, 0.2, 0.3, 0.4]).unwrap());
+        assert!(serde_json::from_str::<Action>("[0.1,0.2,0.3]").is_err());
+    }
+
     proptest::proptest! {
         #[test]
         fn parsing_arbitrary_text_never_panics(text in ".{0,64}") {
-            let _ = text.parse::<Action>();
+            for space in ActionSpace::ALL {
+                let _ = Action::parse(space, &text);
+            }
         }
 
         #[test]
-        fn any_in_range_action_round_trips_through_text(u in proptest::array::uniform4(-1.0f32..=1.0)) {
-            let a = Action::new(u).unwrap();
-            proptest::prop_assert_eq!(a.to_string().parse::<Action>().unwrap(), a);
+        fn any_in_range_action_round_trips_through_text(u in proptest::array::uniform8(-1.0f32..=1.0)) {
+            for space in ActionSpace::ALL {
+                let a = Action::in_space(space, &u[..space.dim()]).unwrap();
+                proptest::prop_assert_eq!(Action::parse(space, &a.to_string()).unwrap(), a);
+            }
         }
     }
 

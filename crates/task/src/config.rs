@@ -4,6 +4,7 @@ use cloth::{ClothParams, GridSpec};
 use human::PoseConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::action_space::ActionSpace;
 use crate::error::{ConfigError, non_negative, positive, range};
 use crate::grasp::{GraspRule, GraspSpec};
 use crate::{Bed, RewardConfig};
@@ -107,6 +108,10 @@ pub struct RolloutConfig {
     /// Pinch radius of the `pinch` rule, metres: no vertex farther than this from the contact is taken
     /// (default: 0.05, which holds the 4 corners of the 3.2 x 3.3 cm grid cell under the gripper on a flat sheet).
     pub pinch_radius_m: f32,
+    /// Which actions the rollout takes: `pull` (4 numbers: grasp, release; the paper's), `via-point` (6: grasp,
+    /// via point, release) or `two-pulls` (8: the pull twice) (docs/ACTIONS.md) (default: pull). Files written
+    /// before this key existed hold `pull` actions.
+    pub action_space: ActionSpace,
 }
 
 impl RolloutConfig {
@@ -133,6 +138,7 @@ impl Default for RolloutConfig {
             settle_steps: 50,
             grasp: GraspRule::Reference,
             pinch_radius_m: 0.05,
+            action_space: ActionSpace::Pull,
         }
     }
 }

@@ -1,5 +1,5 @@
-//! The bedding task: the bed, a settled [`Scene`] (body + dropped blanket), the [`Action`], one [`rollout`], the
-//! [`Observation`], [`coverage`] of body points, the [`Reward`] and the paper's [`Metrics`].
+//! The bedding task: the bed, a settled [`Scene`] (body + dropped blanket), the [`Action`] (of an [`ActionSpace`]),
+//! one [`rollout`], the [`Observation`], [`coverage`] of body points, the [`Reward`] and the paper's [`Metrics`].
 //!
 //! This is the only crate that knows both the blanket ([`cloth`]) and the body ([`human`]). It does no file I/O
 //! and never prints; `rollout` is a deterministic function of the scene and the action.
@@ -16,6 +16,7 @@
 #![forbid(unsafe_code)]
 
 mod action;
+mod action_space;
 mod bed;
 mod config;
 pub mod coverage;
@@ -28,6 +29,7 @@ mod scene;
 pub mod seeds;
 
 pub use action::{ACTION_COMPONENTS, Action, ActionError};
+pub use action_space::{ActionSpace, MAX_ACTION_DIM, PullPath, UnknownActionSpace};
 pub use bed::Bed;
 pub use config::{
     BlanketConfig, MAX_BLANKET_VERTICES, MAX_SUBSTEPS, PhysicsConfig, RolloutConfig, TaskConfig,
@@ -37,7 +39,7 @@ pub use grasp::{GraspRule, nearest_vertices};
 pub use observation::{OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 pub use reward::{Counts, Metrics, Normalisation, Reward, RewardConfig};
 pub use rollout::{
-    Outcome, OutcomeKind, Phase, PhaseSteps, Rollout, StepView, move_schedule, rollout,
+    Outcome, OutcomeKind, Phase, PhaseSteps, PullRecord, Rollout, StepView, move_schedule, rollout,
     rollout_observed,
 };
 pub use scene::{BlanketPose, PoseMode, Scene, SceneError, SceneSpec, rms_speed_m_s};

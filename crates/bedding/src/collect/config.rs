@@ -2,6 +2,7 @@
 
 use policy::cmaes::{BoxBounds, CmaesConfig, CmaesError};
 use serde::{Deserialize, Serialize};
+use task::ActionSpace;
 
 /// Parameters of the data collection, the `[collect]` section of the configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -16,7 +17,8 @@ pub struct CollectConfig {
     pub population: u32,
     /// CMA-ES initial step size σ0, normalised action units (default: 0.2).
     pub sigma0: f64,
-    /// CMA-ES start mean x0, normalised action units (default: 0.5 in every coordinate).
+    /// CMA-ES start mean x0 of a `pull`, normalised action units (default: 0.5 in every coordinate). The other
+    /// action spaces start from the same pull ([`CollectConfig::start_mean`]).
     pub x0: [f64; 4],
 }
 
@@ -114,6 +116,18 @@ impl CollectConfig {
             return bad(format!("collect.x0[{i}] must lie in [-1, 1], got {v}"));
         }
         Ok(())
+    }
+
+    /// The CMA-ES start mean for actions of `space`, built from the pull `x0 = (g, r)`: `pull` is `x0`;
+    /// `via-point` is `(g, (g + r) / 2, r)`, the same straight pull with its via point halfway; `two-pulls` is
+    /// `x0` twice (docs/ACTIONS.md, "Collection").
+    pub fn start_mean(&self, space: ActionSpace) -> Vec<f64> {
+        let [gx, gy, rx, ry] = self.x0;
+        match space {
+            ActionSpace::Pull => self.x0.to_vec(),
+            ActionSpace::ViaPoint => vec![gx, gy, (gx + rx) / 2.0, (gy + ry) / 2.0, rx, ry],
+            ActionSpace::TwoPulls => [self.x0, self.x0].concat(),
+        }
     }
 
     /// The CMA-ES configuration of one pose: pycma preset and criteria, population λ, bounds [-1, 1]^4.

@@ -115,6 +115,7 @@ impl CollectJob {
             shard: [self.shard.index, self.shard.count],
             vary_blanket: self.vary_blanket,
             vary_body: self.vary_body,
+            action_space: self.config.rollout.action_space,
             config_hash: crate::config::config_hash(&config_json),
             config: config_json,
         }

@@ -194,11 +194,16 @@ pub fn merge_shards<P: AsRef<Path>>(files: &[P]) -> Result<Merged, MergeError> {
             message: e.to_string(),
         })?;
     for (path, h, records) in &shards {
-        let state =
-            replay(&config.collect, &h.plan(), records).map_err(|error| MergeError::Replay {
-                path: path.to_path_buf(),
-                error,
-            })?;
+        let state = replay(
+            &config.collect,
+            config.rollout.action_space,
+            &h.plan(),
+            records,
+        )
+        .map_err(|error| MergeError::Replay {
+            path: path.to_path_buf(),
+            error,
+        })?;
         if !state.complete {
             return Err(MergeError::Unfinished {
                 path: path.to_path_buf(),

@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
+use task::{Action, ActionSpace, Scene, SceneSpec, TaskConfig, rollout};
 
 use super::config::{CollectConfig, CollectError};
 use super::plan::Plan;
@@ -46,6 +46,8 @@ pub struct PoseSummary {
 #[derive(Clone, Debug)]
 pub struct PoseRun {
     es: Cmaes,
+    /// The space of the candidates (their dimension is the search's).
+    space: ActionSpace,
     rng: ChaCha8Rng,
     threshold: f32,
     max_rollouts: u32,
@@ -53,15 +55,25 @@ pub struct PoseRun {
 }
 
 impl PoseRun {
-    /// A fresh CMA-ES for global pose `pose` of the plan with master seed `seed`.
-    pub fn new(config: &CollectConfig, seed: u64, pose: u64) -> Result<PoseRun, CollectError> {
+    /// A fresh CMA-ES over actions of `space` for global pose `pose` of the plan with master seed `seed`.
+    pub fn new(
+        config: &CollectConfig,
+        space: ActionSpace,
+        seed: u64,
+        pose: u64,
+    ) -> Result<PoseRun, CollectError> {
         config.validate()?;
         let ps = pose_seed(seed, pose);
-        let es = Cmaes::new(&config.x0, config.sigma0, &config.cmaes_config())?;
+        let es = Cmaes::new(
+            &config.start_mean(space),
+            config.sigma0,
+            &config.cmaes_config(),
+        )?;
         let mut rng = ChaCha8Rng::seed_from_u64(ps);
         rng.set_stream(STREAM_CMAES);
         Ok(PoseRun {
             es,
+            space,
             rng,
             threshold: config.reward_threshold,
             max_rollouts: config.max_rollouts_per_pose,
@@ -130,7 +142,7 @@ impl PoseRun {
             .par_iter()
             .enumerate()
             .map(|(j, c)| {
-                let action = Action::from_f64(c).map_err(|e| CollectError::Action {
+                let action = Action::from_f64(self.space, c).map_err(|e| CollectError::Action {
                     pose: s.pose,
                     message: e.to_string(),
                 })?;
@@ -232,6 +244,7 @@ pub struct Replay {
 /// plan at a generation boundary.
 pub fn replay(
     config: &CollectConfig,
+    space: ActionSpace,
     plan: &Plan,
     records: &[RolloutRecord],
 ) -> Result<Replay, CollectError> {
@@ -261,7 +274,7 @@ pub fn replay(
                 records[i].pose
             )));
         }
-        let mut run = PoseRun::new(config, plan.seed, pose)?;
+        let mut run = PoseRun::new(config, space, plan.seed, pose)?;
         let observation = records[i].observation;
         while i < records.len() && records[i].pose == pose {
             if budget.is_some_and(|b| out.generations >= b) {
@@ -382,7 +395,8 @@ pub fn collect<E>(
         pose: task::PoseMode::Random,
         ..spec
     };
-    let state = replay(config, plan, stored)?;
+    let space = task.rollout.action_space;
+    let state = replay(config, space, plan, stored)?;
     let budget = plan.generation_budget(config);
     let mut generations = state.generations;
     let mut summary = CollectSummary {
@@ -414,7 +428,7 @@ pub fn collect<E>(
             None => match poses.next() {
                 Some(k) => {
                     poses_begun += 1;
-                    PoseRun::new(config, plan.seed, k)?
+                    PoseRun::new(config, space, plan.seed, k)?
                 }
                 None => break,
             },
@@ -562,7 +576,7 @@ mod tests {
             max_rollouts_per_pose: 16,
             ..Default::default()
         };
-        let mut run = PoseRun::new(&c, 1, 0).unwrap();
+        let mut run = PoseRun::new(&c, ActionSpace::Pull, 1, 0).unwrap();
         let cands = run.ask();
         let varied = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
         assert_eq!(run.tell(&cands, &varied).unwrap(), None);
@@ -571,7 +585,7 @@ mod tests {
         let mut r = varied;
         r[5] = 95.0;
         assert_eq!(run.tell(&cands, &r).unwrap(), Some(PoseStop::Solved));
-        let mut run = PoseRun::new(&c, 1, 0).unwrap();
+        let mut run = PoseRun::new(&c, ActionSpace::Pull, 1, 0).unwrap();
         for _ in 0..2 {
             let cands = run.ask();
             run.tell(&cands, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
@@ -585,9 +599,9 @@ mod tests {
     #[test]
     fn candidates_depend_only_on_seed_and_pose() {
         let c = CollectConfig::default();
-        let a = PoseRun::new(&c, 9, 4).unwrap().ask();
-        assert_eq!(a, PoseRun::new(&c, 9, 4).unwrap().ask());
-        assert_ne!(a, PoseRun::new(&c, 9, 5).unwrap().ask());
+        let a = PoseRun::new(&c, ActionSpace::Pull, 9, 4).unwrap().ask();
+        assert_eq!(a, PoseRun::new(&c, ActionSpace::Pull, 9, 4).unwrap().ask());
+        assert_ne!(a, PoseRun::new(&c, ActionSpace::Pull, 9, 5).unwrap().ask());
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
     }
 

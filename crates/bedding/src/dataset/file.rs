@@ -76,6 +76,20 @@ fn parse(path: &Path, bytes: &[u8], strict: bool) -> Result<Parsed> {
         } else {
             match serde_json::from_slice::<RolloutRecord>(line) {
                 Ok(r) => {
+                    // The header came first (line 1), so its space is known here.
+                    let space = p
+                        .header
+                        .as_ref()
+                        .map(|h| h.action_space)
+                        .unwrap_or_default();
+                    if r.action.len() != space.dim() {
+                        bail!(
+                            "{}: line {line_no} has an action of {} numbers, the header's action space {space} has {}",
+                            path.display(),
+                            r.action.len(),
+                            space.dim()
+                        );
+                    }
                     p.records.push(r);
                     p.ends.push(end as u64);
                 }

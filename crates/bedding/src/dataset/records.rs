@@ -7,7 +7,7 @@
 
 use human::Target;
 use serde::{Deserialize, Serialize};
-use task::{Counts, OutcomeKind, Reward, Rollout};
+use task::{ActionSpace, Counts, OutcomeKind, Reward, Rollout};
 
 use crate::collect::plan::{Limit, Plan, Shard};
 
@@ -39,6 +39,10 @@ pub struct Header {
     pub vary_blanket: bool,
     /// The body shape is randomised.
     pub vary_body: bool,
+    /// The space of the records' actions. Left out of the file for `pull`, so files written before action spaces
+    /// existed read as `pull` and pull collections keep their bytes.
+    #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
+    pub action_space: ActionSpace,
     /// Hash (FNV-1a 64, hex) of the canonical JSON of the full configuration; equal plans have equal hashes.
     pub config_hash: String,
     /// The full configuration (the [`crate::config::Config`] TOML tree as JSON).
@@ -61,7 +65,7 @@ impl Header {
     /// The first field in which two headers differ (`None` when they describe the same file of the same plan).
     /// `config` itself is compared through `config_hash`.
     pub fn first_difference(&self, other: &Header) -> Option<&'static str> {
-        let fields: [(&'static str, bool); 10] = [
+        let fields: [(&'static str, bool); 11] = [
             ("format", self.format == other.format),
             (
                 "format_version",
@@ -77,6 +81,7 @@ impl Header {
             ("shard", self.shard == other.shard),
             ("vary_blanket", self.vary_blanket == other.vary_blanket),
             ("vary_body", self.vary_body == other.vary_body),
+            ("action_space", self.action_space == other.action_space),
             ("config_hash", self.config_hash == other.config_hash),
         ];
         fields
@@ -102,8 +107,8 @@ pub struct RolloutRecord {
     pub evaluation: u32,
     /// The 12-number observation of the pose.
     pub observation: [f32; 12],
-    /// The action (normalised units).
-    pub action: [f32; 4],
+    /// The action (normalised units, [`Header::action_space`]'s dimension of them).
+    pub action: Vec<f32>,
     /// Reward terms.
     pub reward: Reward,
     /// Point counts.
@@ -141,7 +146,7 @@ impl RolloutRecord {
             candidate,
             evaluation,
             observation,
-            action: r.action.unit(),
+            action: r.action.unit().to_vec(),
             reward: r.reward,
             counts: r.counts,
             f1: r.metrics.f1,

@@ -181,7 +181,7 @@ pub fn median_episode(report: &EvalReport) -> Option<&Episode> {
 /// Re-simulates an evaluation episode (same scene seed, same action) and renders its before/after picture.
 pub fn picture_of(config: &Config, target: Target, episode: &Episode) -> Result<Vec<u8>> {
     let scene = Scene::build(&config.task(), SceneSpec::new(target), episode.pose_seed)?;
-    let action = Action::new(episode.action).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let action = Action::try_from(episode.action.clone()).map_err(|e| anyhow::anyhow!("{e}"))?;
     let r = rollout(&scene, &action);
     rollout_picture_png(&scene, Some(&r))
 }
@@ -356,6 +356,7 @@ mod tests {
             shard: [0, 1],
             vary_blanket: false,
             vary_body: false,
+            action_space: task::ActionSpace::Pull,
             config_hash: String::new(),
             config: serde_json::to_value(&config).unwrap(),
         };

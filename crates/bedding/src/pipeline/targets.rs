@@ -392,7 +392,9 @@ pub fn run_target(
     let (random, seconds) = run_eval(
         &config,
         target,
-        &RandomPolicy,
+        &RandomPolicy {
+            space: config.rollout.action_space,
+        },
         None,
         eval(false, false),
         dir,

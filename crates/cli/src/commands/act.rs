@@ -43,6 +43,7 @@ pub(crate) fn load_error(e: bedding::policy::LoadError) -> anyhow::Error {
     use bedding::policy::LoadError;
     match e {
         LoadError::WrongTarget { .. } => anyhow::anyhow!("{e} (--target)"),
+        LoadError::WrongActionSpace { .. } => anyhow::anyhow!("{e} (--action-space)"),
         LoadError::SampleNeedsPpo => {
             anyhow::anyhow!("--sample needs a PPO model (an MLP policy is deterministic)")
         }
@@ -50,14 +51,21 @@ pub(crate) fn load_error(e: bedding::policy::LoadError) -> anyhow::Error {
     }
 }
 
-/// Loads `--model` as a policy: refused unless trained for `--target` (when given); `sample` for PPO draws.
+/// Loads `--model` as a policy: refused unless trained for `--target` (when given) and for `action_space` (when
+/// given: the configuration's `rollout.action_space`); `sample` for PPO draws.
 pub(crate) fn load(
     path: &std::path::Path,
     target: Option<&str>,
     sample: bool,
+    action_space: Option<task::ActionSpace>,
 ) -> Result<Box<dyn bedding::policy::Policy>> {
     let target = target.map(bedding::messages::parse_target).transpose()?;
-    load_policy(path, LoadOptions { target, sample }).map_err(load_error)
+    let options = LoadOptions {
+        target,
+        sample,
+        action_space,
+    };
+    load_policy(path, options).map_err(load_error)
 }
 
 /// Runs `bedding act`.
@@ -72,7 +80,12 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
         }
         (None, None) => anyhow::bail!("act needs --obs or --pose-file"),
     };
-    let model = load(&args.model, args.target.as_deref(), args.sample)?;
+    let model = load(
+        &args.model,
+        args.target.as_deref(),
+        args.sample,
+        Some(config.rollout.action_space),
+    )?;
     let action = model.act(&observation, config.seed)?;
     let target = model.target().expect("a model file names its target");
     let grasp = action.grasp_m(&config.bed);

@@ -109,13 +109,23 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         (PolicyArg::Model, None) => {
             anyhow::bail!(bedding::messages::MODEL_POLICY_NEEDS_A_MODEL)
         }
-        (PolicyArg::Model, Some(path)) => {
-            super::act::load(path, args.target.as_deref(), args.sample)?
-        }
+        (PolicyArg::Model, Some(path)) => super::act::load(
+            path,
+            args.target.as_deref(),
+            args.sample,
+            Some(config.rollout.action_space),
+        )?,
         (PolicyArg::Plan, model) => {
             let warm_start = model
                 .as_ref()
-                .map(|path| super::act::load(path, args.target.as_deref(), false))
+                .map(|path| {
+                    super::act::load(
+                        path,
+                        args.target.as_deref(),
+                        false,
+                        Some(config.rollout.action_space),
+                    )
+                })
                 .transpose()?;
             if warm_start.is_none()
                 && let Some(t) = &args.target
@@ -139,7 +149,9 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
                         .map_err(|e| anyhow::anyhow!("--oracle-rollouts: {e}"))?,
                 )
             } else {
-                Box::new(RandomPolicy)
+                Box::new(RandomPolicy {
+                    space: config.rollout.action_space,
+                })
             }
         }
     };
@@ -247,7 +259,7 @@ fn write_replays(
             path.with_file_name(format!("{stem}-ep{}.{ext}", e.episode))
         };
         let scene = task::Scene::build(&config.task(), spec, e.pose_seed)?;
-        let action = task::Action::new(e.action)?;
+        let action = task::Action::try_from(e.action.clone())?;
         let (_, replay) = viz::replay::record_rollout(&scene, &action)?;
         bedding::io::write_file(&file, &replay.mcap)?;
     }

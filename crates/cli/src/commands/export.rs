@@ -68,7 +68,7 @@ fn export_actions(
         })
         .collect();
     for path in models {
-        let policy = super::act::load(path, None, false)?;
+        let policy = super::act::load(path, None, false, None)?;
         let action = policy.act(&scene.observation, seed)?;
         actions.push(ExportAction {
             action,
@@ -185,7 +185,7 @@ pub fn scene_json(scene: &Scene, flat: &ClothState, exported: &[ExportAction]) -
         .map(|e| {
             let (g, r) = (e.action.grasp_m(&cfg.bed), e.action.release_m(&cfg.bed));
             json!({
-                "unit": e.action.unit().map(short),
+                "unit": e.action.unit().iter().map(|&v| short(v)).collect::<Vec<_>>(),
                 "grasp_m": g.map(short),
                 "release_m": r.map(short),
                 "target": e.target,

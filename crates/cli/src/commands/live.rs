@@ -79,7 +79,7 @@ impl EpisodeStream {
                     episode = newer;
                 }
                 let scene = Scene::build(&task, spec, episode.pose_seed)?;
-                let action = Action::new(episode.action)?;
+                let action = Action::try_from(episode.action.clone())?;
                 record_rollout_live(&scene, &action, &live)?;
                 streamed += 1;
             }

@@ -30,6 +30,11 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
+    if let Some(space) = &args.action_space {
+        config.rollout.action_space = space
+            .parse()
+            .map_err(|e| anyhow::anyhow!("--action-space: {e}"))?;
+    }
     if let Some(threads) = args.threads {
         if threads == 0 {
             anyhow::bail!("--threads must be at least 1");

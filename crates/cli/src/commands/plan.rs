@@ -68,7 +68,12 @@ pub fn run(mut config: Config, args: &PlanArgs, json_output: bool) -> Result<Exi
     config.validate()?;
     let plan_config = plan_config(args)?;
     let warm_policy = match &args.model {
-        Some(path) => Some(super::act::load(path, args.target.as_deref(), false)?),
+        Some(path) => Some(super::act::load(
+            path,
+            args.target.as_deref(),
+            false,
+            Some(config.rollout.action_space),
+        )?),
         None => None,
     };
     if warm_policy.is_none()
@@ -93,7 +98,8 @@ pub fn run(mut config: Config, args: &PlanArgs, json_output: bool) -> Result<Exi
         None => Scene::build(&task, spec, config.seed)?,
     };
     let scene_s = t0.elapsed().as_secs_f64();
-    let warm = planner.warm_start_action(&scene.observation, config.seed)?;
+    let warm =
+        planner.warm_start_action(&scene.observation, config.seed, config.rollout.action_space)?;
     let t1 = Instant::now();
     let result = plan(&scene, &warm, &plan_config, config.seed, &StopToken::new())?;
     let plan_s = t1.elapsed().as_secs_f64();
@@ -130,7 +136,7 @@ pub fn run(mut config: Config, args: &PlanArgs, json_output: bool) -> Result<Exi
 }
 
 fn played_json(p: &Played, config: &Config) -> serde_json::Value {
-    let a = Action::new(p.action).expect("a simulated action is valid");
+    let a = Action::try_from(p.action.clone()).expect("a simulated action is valid");
     let c = &p.counts;
     json!({
         "action": p.action,
@@ -167,7 +173,7 @@ fn text(
         PlanBudget::Seconds(s) => format!("{s} s (wall clock, not deterministic)"),
     };
     let line = |name: &str, p: &Played| {
-        let a = Action::new(p.action).expect("a simulated action is valid");
+        let a = Action::try_from(p.action.clone()).expect("a simulated action is valid");
         let (g, rel) = (a.grasp_m(&config.bed), a.release_m(&config.bed));
         format!(
             "  {name:<10} reward {:7.2}  F1 {:.3} (TP {}, FP {}, FN {})  grasp ({:+.3}, {:+.3}) m  release ({:+.3}, {:+.3}) m{}\n",
@@ -183,7 +189,13 @@ fn text(
             if p.diverged { "  [diverged]" } else { "" }
         )
     };
-    let u = r.best.action;
+    let u = r
+        .best
+        .action
+        .iter()
+        .map(|v| format!("{v:+.6}"))
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut s = format!(
         "plan target {target}, {person}, {start}, budget {budget}, sigma0 {}, population {}\n",
         c.sigma0, c.population
@@ -191,8 +203,8 @@ fn text(
     s += &line("warm start", &r.warm_start);
     s += &line("best", &r.best);
     s += &format!(
-        "  action   {:+.6}, {:+.6}, {:+.6}, {:+.6} (normalised; rollout {} of {}, {} generations, stop {:?})\n",
-        u[0], u[1], u[2], u[3], r.best_rollout, r.rollouts, r.generations, r.stop
+        "  action   {u} (normalised; rollout {} of {}, {} generations, stop {:?})\n",
+        r.best_rollout, r.rollouts, r.generations, r.stop
     );
     s
 }

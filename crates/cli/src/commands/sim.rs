@@ -26,7 +26,8 @@ pub enum PoseArg {
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
     /// The action gx,gy,rx,ry: grasp and release points in normalised bed units, each in [-1, 1]
-    /// (x scales by 0.44 m, y by 1.05 m; head at y = -1).
+    /// (x scales by 0.44 m, y by 1.05 m; head at y = -1). With --action-space via-point gx,gy,vx,vy,rx,ry, with
+    /// two-pulls gx1,gy1,rx1,ry1,gx2,gy2,rx2,ry2.
     #[arg(long, allow_hyphen_values = true, value_name = "GX,GY,RX,RY")]
     pub action: String,
     /// Target body part: a name (lower-legs, right-lower-leg, left-arm, upper-body, lower-body, entire-body, ...),
@@ -69,9 +70,7 @@ pub struct SimArgs {
 
 /// Runs `bedding sim`.
 pub fn run(mut config: Config, args: &SimArgs, json_output: bool) -> Result<ExitCode> {
-    let action: Action = args
-        .action
-        .parse()
+    let action = Action::parse(config.rollout.action_space, &args.action)
         .map_err(|e| anyhow::anyhow!("--action: {e}"))?;
     if let Some(t) = &args.target {
         config.target = bedding::messages::parse_target(t)?;
@@ -210,6 +209,15 @@ pub fn report_json(
         "vary_blanket": scene.spec.vary_blanket,
         "vary_body": scene.spec.vary_body,
         "action": r.action.unit(),
+        "action_space": r.action.space(),
+        "pulls": r.pulls.iter().map(|p| json!({
+            "grasp_m": p.grasp_m,
+            "grasped_vertex_m": p.grasped_vertex_m,
+            "via_m": p.via_m,
+            "release_m": p.release_m,
+            "clipped": p.clipped,
+            "nearest_vertex_m": p.nearest_vertex_m,
+        })).collect::<Vec<_>>(),
         "grasp_m": r.grasp_m,
         "grasped_vertex_m": r.grasped_vertex_m,
         "release_m": r.release_m,
@@ -262,9 +270,6 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         PoseMode::Nominal => "nominal pose",
         PoseMode::Random => "random pose",
     };
-    let pull = ((r.release_m[0] - r.grasped_vertex_m[0]).powi(2)
-        + (r.release_m[1] - r.grasped_vertex_m[1]).powi(2))
-    .sqrt();
     let outcome = match &r.outcome {
         Outcome::Completed => r.outcome.kind().as_str().to_string(),
         Outcome::Diverged {
@@ -278,23 +283,33 @@ pub fn report_text(scene: &Scene, r: &Rollout, scene_ms: f64, rollout_ms: f64) -
         "target {}   seed {} ({pose})   action {}\n",
         scene.spec.target, scene.seed, r.action
     );
-    s += &format!(
-        "  grasp    ({:+.3}, {:+.3}) m -> vertex ({:+.3}, {:+.3}) m, {:.1} cm away{}\n",
-        r.grasp_m[0],
-        r.grasp_m[1],
-        r.grasped_vertex_m[0],
-        r.grasped_vertex_m[1],
-        r.nearest_vertex_m * 100.0,
-        if r.clipped {
-            "  [clipped: no vertex within 2.8 cm]"
-        } else {
-            ""
+    for (k, p) in r.pulls.iter().enumerate() {
+        if r.pulls.len() > 1 {
+            s += &format!("  pull {}\n", k + 1);
         }
-    );
-    s += &format!(
-        "  release  ({:+.3}, {:+.3}) m, pull {:.2} m\n",
-        r.release_m[0], r.release_m[1], pull
-    );
+        s += &format!(
+            "  grasp    ({:+.3}, {:+.3}) m -> vertex ({:+.3}, {:+.3}) m, {:.1} cm away{}\n",
+            p.grasp_m[0],
+            p.grasp_m[1],
+            p.grasped_vertex_m[0],
+            p.grasped_vertex_m[1],
+            p.nearest_vertex_m * 100.0,
+            if p.clipped {
+                "  [clipped: no vertex within 2.8 cm]"
+            } else {
+                ""
+            }
+        );
+        if let Some(v) = p.via_m {
+            s += &format!("  via      ({:+.3}, {:+.3}) m\n", v[0], v[1]);
+        }
+        s += &format!(
+            "  release  ({:+.3}, {:+.3}) m, pull {:.2} m\n",
+            p.release_m[0],
+            p.release_m[1],
+            p.path_length_m(p.grasped_vertex_m)
+        );
+    }
     s += &format!(
         "  reward   {:.1} = target {:+.1}, non-target {:+.1}, head {:+.1}, distance {:+.1}\n",
         r.reward.total,
