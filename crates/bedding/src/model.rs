@@ -19,6 +19,7 @@ use crate::model_codec::{CodecError, Container, TensorRef};
 
 use policy::mlp::{
     ACTIVATIONS, Activation, InputNormalisation, LAYER_SIZES, LayerParameters, Mlp, TENSOR_NAMES,
+    layer_sizes,
 };
 use policy::supervised::TrainConfig;
 
@@ -68,7 +69,7 @@ pub struct ModelMetadata {
     /// keep their bytes.
     #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
     pub action_space: ActionSpace,
-    /// Layer widths, [`LAYER_SIZES`].
+    /// Layer widths, [`layer_sizes`] of the action space's dimension ([`LAYER_SIZES`] for a pull).
     pub architecture: Vec<usize>,
     /// Activation of each layer, [`ACTIVATIONS`].
     pub activations: Vec<Activation>,
@@ -116,6 +117,15 @@ impl ModelMetadata {
             final_holdout_mse,
         }
     }
+
+    /// The same metadata for a network acting in `space` (its output layer [`ActionSpace::dim`] wide).
+    pub fn in_space(self, space: ActionSpace) -> ModelMetadata {
+        ModelMetadata {
+            action_space: space,
+            architecture: layer_sizes(space.dim()).to_vec(),
+            ..self
+        }
+    }
 }
 
 /// Why a model file was refused (every message is one line).
@@ -152,6 +162,17 @@ impl Model {
             return Err(model_file_error(
                 CodecError::Metadata,
                 "normalisation differs from the network's input transform".into(),
+            ));
+        }
+        if mlp.outputs() != metadata.action_space.dim() {
+            return Err(model_file_error(
+                CodecError::Metadata,
+                format!(
+                    "the network has {} outputs, action space {} has {}",
+                    mlp.outputs(),
+                    metadata.action_space,
+                    metadata.action_space.dim()
+                ),
             ));
         }
         Ok(Model { mlp, metadata })
@@ -193,8 +214,9 @@ impl Model {
     /// The model file's bytes (through the one codec, [`crate::model_codec`]).
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
         let params = self.mlp.parameters()?;
+        let sizes = layer_sizes(self.metadata.action_space.dim());
         let shapes: Vec<([usize; 2], [usize; 1])> = (0..params.len())
-            .map(|k| ([LAYER_SIZES[k + 1], LAYER_SIZES[k]], [LAYER_SIZES[k + 1]]))
+            .map(|k| ([sizes[k + 1], sizes[k]], [sizes[k + 1]]))
             .collect();
         let mut tensors = Vec::new();
         for (k, layer) in params.iter().enumerate() {
@@ -232,18 +254,21 @@ impl Model {
                 ),
             ));
         }
+        let outputs = metadata.action_space.dim();
+        let sizes = layer_sizes(outputs);
         let mut layers = Vec::new();
         for (k, (wname, bname)) in TENSOR_NAMES.iter().enumerate() {
-            let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+            let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
             let weight = container.tensor(wname, &[fan_out, fan_in])?;
             let bias = container.tensor(bname, &[fan_out])?;
             layers.push(LayerParameters { weight, bias });
         }
-        let mlp =
-            Mlp::from_parameters(&layers, metadata.normalisation.clone()).map_err(|e| match e {
+        let mlp = Mlp::from_parameters(&layers, metadata.normalisation.clone(), outputs).map_err(
+            |e| match e {
                 policy::mlp::MlpError::Invalid(m) => model_file_error(CodecError::Tensors, m),
                 other => ModelError::Mlp(other),
-            })?;
+            },
+        )?;
         Model::new(mlp, metadata)
     }
 }
@@ -285,18 +310,11 @@ fn check_metadata(m: &ModelMetadata) -> Result<(), ModelError> {
             m.format, m.format_version
         ));
     }
-    if m.architecture.last() != Some(&m.action_space.dim()) {
+    let sizes = layer_sizes(m.action_space.dim());
+    if m.architecture != sizes {
         return bad(format!(
-            "architecture {:?} does not end in the {} outputs of action space {}",
-            m.architecture,
-            m.action_space.dim(),
-            m.action_space
-        ));
-    }
-    if m.architecture != LAYER_SIZES {
-        return bad(format!(
-            "architecture {:?}, this bedding runs {:?}",
-            m.architecture, LAYER_SIZES
+            "architecture {:?}, this bedding runs {:?} for action space {}",
+            m.architecture, sizes, m.action_space
         ));
     }
     if m.activations != ACTIVATIONS {

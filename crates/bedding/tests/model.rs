@@ -25,7 +25,12 @@ fn provenance() -> DataProvenance {
 }
 
 fn model(seed: u64, normalisation: InputNormalisation) -> Model {
-    let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(seed), normalisation.clone()).unwrap();
+    let mlp = Mlp::glorot(
+        &mut ChaCha8Rng::seed_from_u64(seed),
+        normalisation.clone(),
+        4,
+    )
+    .unwrap();
     let meta = ModelMetadata::new(
         Target::LeftArm,
         normalisation,
@@ -296,7 +301,12 @@ fn a_model_for_another_target_is_refused_when_a_target_is_requested() {
 
 #[test]
 fn metadata_that_does_not_describe_the_network_is_refused() {
-    let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None).unwrap();
+    let mlp = Mlp::glorot(
+        &mut ChaCha8Rng::seed_from_u64(1),
+        InputNormalisation::None,
+        4,
+    )
+    .unwrap();
     let meta = ModelMetadata::new(
         Target::LeftArm,
         InputNormalisation::fit(&[[1.0; 12], [2.0; 12]]),

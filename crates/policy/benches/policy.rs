@@ -68,7 +68,8 @@ fn bench_cmaes(c: &mut Criterion) {
 
 fn bench_mlp(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let mlp = Mlp::glorot(&mut rng, InputNormalisation::None).expect("glorot init");
+    let mlp = Mlp::glorot(&mut rng, InputNormalisation::None, policy::mlp::OUTPUT_DIM)
+        .expect("glorot init");
     let observations: Vec<[f32; INPUT_DIM]> = (0..256)
         .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..1.0)))
         .collect();

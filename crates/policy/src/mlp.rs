@@ -20,10 +20,17 @@ use crate::dense::Dense;
 
 /// Width of the input (the 12-number pose observation).
 pub const INPUT_DIM: usize = crate::OBSERVATION_DIM;
-/// Width of the output (the normalised action gx, gy, rx, ry).
+/// Width of the output of the paper's network (the normalised pull gx, gy, rx, ry).
 pub const OUTPUT_DIM: usize = crate::ACTION_DIM;
-/// Layer widths from input to output (docs/REFERENCE.md §10).
-pub const LAYER_SIZES: [usize; 4] = [INPUT_DIM, 32, 32, OUTPUT_DIM];
+/// Layer widths from input to output of the paper's network (docs/REFERENCE.md §10).
+pub const LAYER_SIZES: [usize; 4] = layer_sizes(OUTPUT_DIM);
+
+/// Layer widths from input to output of a network with `outputs` outputs: the paper's hidden layers
+/// (docs/REFERENCE.md §10) with an output layer as wide as the action (6 or 8 numbers for the opt-in action
+/// spaces).
+pub const fn layer_sizes(outputs: usize) -> [usize; 4] {
+    [INPUT_DIM, 32, 32, outputs]
+}
 /// Activation after each dense layer (docs/REFERENCE.md §10).
 pub const ACTIVATIONS: [Activation; 3] = [Activation::Relu, Activation::Relu, Activation::Tanh];
 /// Weight and bias tensor names of each dense layer, PyTorch `nn.Sequential` state-dict names (the activations
@@ -148,15 +155,22 @@ struct Layer {
 pub struct Mlp {
     layers: Vec<Layer>,
     input: InputNormalisation,
+    /// Width of the output layer.
+    outputs: usize,
 }
 
 impl Mlp {
-    /// A freshly initialised network: Glorot-uniform weights drawn in layer order, row-major, from `rng`; zero
-    /// biases (Keras defaults, docs/NETWORKS.md §4).
-    pub fn glorot(rng: &mut impl Rng, input: InputNormalisation) -> Result<Mlp, MlpError> {
+    /// A freshly initialised network with `outputs` outputs ([`OUTPUT_DIM`] for the paper's): Glorot-uniform
+    /// weights drawn in layer order, row-major, from `rng`; zero biases (Keras defaults, docs/NETWORKS.md §4).
+    pub fn glorot(
+        rng: &mut impl Rng,
+        input: InputNormalisation,
+        outputs: usize,
+    ) -> Result<Mlp, MlpError> {
+        let sizes = layer_sizes(outputs);
         let layers = (0..ACTIVATIONS.len())
             .map(|k| {
-                let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+                let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
                 // Glorot & Bengio (2010) eq. 16: U(-l, l), l = sqrt(6 / (fan_in + fan_out)).
                 let limit = (6.0 / (fan_in + fan_out) as f64).sqrt() as f32;
                 let weight = (0..fan_in * fan_out)
@@ -168,15 +182,22 @@ impl Mlp {
                 }
             })
             .collect::<Vec<_>>();
-        Mlp::from_parameters(&layers, input)
+        Mlp::from_parameters(&layers, input, outputs)
     }
 
-    /// A network with the given parameters; refuses wrong lengths and non-finite values.
+    /// A network with `outputs` outputs and the given parameters; refuses wrong lengths and non-finite values.
     pub fn from_parameters(
         layers: &[LayerParameters],
         input: InputNormalisation,
+        outputs: usize,
     ) -> Result<Mlp, MlpError> {
         input.validate()?;
+        if outputs == 0 {
+            return Err(MlpError::Invalid(
+                "a network needs at least one output".into(),
+            ));
+        }
+        let sizes = layer_sizes(outputs);
         if layers.len() != ACTIVATIONS.len() {
             return Err(MlpError::Invalid(format!(
                 "expected {} layers, got {}",
@@ -188,7 +209,7 @@ impl Mlp {
             .iter()
             .enumerate()
             .map(|(k, p)| {
-                let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+                let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
                 let (wname, bname) = TENSOR_NAMES[k];
                 check_values(wname, &p.weight, fan_in * fan_out)?;
                 check_values(bname, &p.bias, fan_out)?;
@@ -207,6 +228,7 @@ impl Mlp {
         Ok(Mlp {
             layers: dense,
             input,
+            outputs,
         })
     }
 
@@ -236,7 +258,12 @@ impl Mlp {
         &self.input
     }
 
-    /// The network on a batch `[n, 12]` of already transformed inputs, giving `[n, 4]`.
+    /// Width of the output layer (the action's dimension).
+    pub fn outputs(&self) -> usize {
+        self.outputs
+    }
+
+    /// The network on a batch `[n, 12]` of already transformed inputs, giving `[n, outputs]`.
     pub fn forward_transformed(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut h = x.clone();
         for d in &self.layers {
@@ -263,21 +290,19 @@ impl Mlp {
     pub fn predict_batch(
         &self,
         observations: &[[f32; INPUT_DIM]],
-    ) -> Result<Vec<[f32; OUTPUT_DIM]>, MlpError> {
+    ) -> Result<Vec<Vec<f32>>, MlpError> {
         if observations.is_empty() {
             return Ok(Vec::new());
         }
         let y = self.forward_transformed(&self.input_tensor(observations)?)?;
-        let rows = y.to_dtype(DType::F32)?.to_vec2::<f32>()?;
-        Ok(rows
-            .into_iter()
-            .map(|r| std::array::from_fn(|j| r[j]))
-            .collect())
+        Ok(y.to_dtype(DType::F32)?.to_vec2::<f32>()?)
     }
 
-    /// The normalised action for one raw observation (a batch of one, so the same bits whichever caller).
-    pub fn predict(&self, observation: &[f32; INPUT_DIM]) -> Result<[f32; OUTPUT_DIM], MlpError> {
-        Ok(self.predict_batch(std::slice::from_ref(observation))?[0])
+    /// The normalised action ([`Mlp::outputs`] numbers) for one raw observation (a batch of one, so the same bits
+    /// whichever caller).
+    pub fn predict(&self, observation: &[f32; INPUT_DIM]) -> Result<Vec<f32>, MlpError> {
+        let mut rows = self.predict_batch(std::slice::from_ref(observation))?;
+        Ok(rows.swap_remove(0))
     }
 }
 
@@ -305,9 +330,24 @@ mod tests {
 
     #[test]
     fn glorot_init_is_seeded_bounded_and_has_zero_biases() {
-        let a = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(3), InputNormalisation::None).unwrap();
-        let b = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(3), InputNormalisation::None).unwrap();
-        let c = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(4), InputNormalisation::None).unwrap();
+        let a = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(3),
+            InputNormalisation::None,
+            OUTPUT_DIM,
+        )
+        .unwrap();
+        let b = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(3),
+            InputNormalisation::None,
+            OUTPUT_DIM,
+        )
+        .unwrap();
+        let c = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(4),
+            InputNormalisation::None,
+            OUTPUT_DIM,
+        )
+        .unwrap();
         let (pa, pb, pc) = (
             a.parameters().unwrap(),
             b.parameters().unwrap(),
@@ -346,7 +386,7 @@ mod tests {
         layers[2].weight[0] = 1.0; // y0 = tanh(h2[0])
         layers[2].weight[32 + 1] = -0.5; // y1 = tanh(-0.5 h2[1] + 0.1)
         layers[2].bias[1] = 0.1;
-        let mlp = Mlp::from_parameters(&layers, InputNormalisation::None).unwrap();
+        let mlp = Mlp::from_parameters(&layers, InputNormalisation::None, OUTPUT_DIM).unwrap();
         let mut x = [0.0f32; 12];
         x[0] = 0.3;
         x[1] = -0.8;
@@ -360,7 +400,12 @@ mod tests {
 
     #[test]
     fn outputs_stay_inside_the_action_box() {
-        let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None).unwrap();
+        let mlp = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(1),
+            InputNormalisation::None,
+            OUTPUT_DIM,
+        )
+        .unwrap();
         let y = mlp.predict(&[1e4; 12]).unwrap();
         assert!(y.iter().all(|v| (-1.0..=1.0).contains(v)), "{y:?}");
     }
@@ -384,13 +429,17 @@ mod tests {
 
     #[test]
     fn non_finite_or_misshapen_parameters_are_refused() {
-        let good = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None)
-            .unwrap()
-            .parameters()
-            .unwrap();
+        let good = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(1),
+            InputNormalisation::None,
+            OUTPUT_DIM,
+        )
+        .unwrap()
+        .parameters()
+        .unwrap();
         let mut nan = good.clone();
         nan[1].weight[7] = f32::NAN;
-        let e = Mlp::from_parameters(&nan, InputNormalisation::None)
+        let e = Mlp::from_parameters(&nan, InputNormalisation::None, OUTPUT_DIM)
             .unwrap_err()
             .to_string();
         assert!(
@@ -399,7 +448,7 @@ mod tests {
         );
         let mut short = good.clone();
         short[2].bias.pop();
-        let e = Mlp::from_parameters(&short, InputNormalisation::None)
+        let e = Mlp::from_parameters(&short, InputNormalisation::None, OUTPUT_DIM)
             .unwrap_err()
             .to_string();
         assert!(e.contains("4.bias has 3 values, expected 4"), "{e}");
@@ -407,6 +456,30 @@ mod tests {
             mean: [0.0; 12],
             std: [0.0; 12],
         };
-        assert!(Mlp::from_parameters(&good, bad_norm).is_err());
+        assert!(Mlp::from_parameters(&good, bad_norm, OUTPUT_DIM).is_err());
+    }
+
+    #[test]
+    fn the_output_layer_is_as_wide_as_asked_and_the_hidden_draws_do_not_change() {
+        let pull = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(5),
+            InputNormalisation::None,
+            4,
+        )
+        .unwrap();
+        let six = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(5),
+            InputNormalisation::None,
+            6,
+        )
+        .unwrap();
+        assert_eq!(six.outputs(), 6);
+        assert_eq!(six.predict(&[0.1; 12]).unwrap().len(), 6);
+        let (p, s) = (pull.parameters().unwrap(), six.parameters().unwrap());
+        // The hidden layers are drawn first, from the same stream: only the output layer differs.
+        assert_eq!(p[..2], s[..2]);
+        assert_eq!(s[2].weight.len(), 6 * 32);
+        // Parameters of one width do not build a network of another.
+        assert!(Mlp::from_parameters(&p, InputNormalisation::None, 6).is_err());
     }
 }

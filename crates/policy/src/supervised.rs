@@ -191,14 +191,15 @@ impl TrainConfig {
 }
 
 /// One training example.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Pair {
     /// Pose index in the collection (the split groups by it).
     pub pose: u64,
     /// The 12-number observation (metres, radians).
     pub observation: [f32; INPUT_DIM],
-    /// The normalised action, each component in [-1, 1].
-    pub action: [f32; OUTPUT_DIM],
+    /// The normalised action, each component in [-1, 1] (every pair of a training has the same count: the
+    /// network's output width).
+    pub action: Vec<f32>,
     /// Reward of the rollout, reward points.
     pub reward: f32,
 }
@@ -233,6 +234,7 @@ pub fn split_by_pose(pairs: &[Pair], fraction: f64, rng: &mut impl Rng) -> Split
     held.sort_unstable();
     let (holdout, train): (Vec<Pair>, Vec<Pair>) = pairs
         .iter()
+        .cloned()
         .partition(|p| held.binary_search(&p.pose).is_ok());
     Split {
         train,
@@ -277,6 +279,7 @@ pub fn train(
     on_epoch: impl FnMut(&EpochLog) -> ControlFlow<()> + Send,
 ) -> Result<Trained, TrainError> {
     config.validate()?;
+    let outputs = pairs.first().map_or(OUTPUT_DIM, |p| p.action.len());
     for (index, p) in pairs.iter().enumerate() {
         let bad = |problem: String| {
             Err(TrainError::BadPair {
@@ -289,6 +292,12 @@ pub fn train(
             return bad(format!(
                 "observation[{i}] is {}, not finite",
                 p.observation[i]
+            ));
+        }
+        if p.action.len() != outputs || outputs == 0 {
+            return bad(format!(
+                "action has {} numbers, the first pair's {outputs}",
+                p.action.len()
             ));
         }
         if let Some(i) = p
@@ -322,6 +331,7 @@ pub fn train(
     let (mlp, log, steps) = pool.install(|| {
         fit(
             &split,
+            outputs,
             config,
             &mut stream(streams.init),
             &mut stream(streams.shuffle),
@@ -338,6 +348,7 @@ pub fn train(
 
 fn fit(
     split: &Split,
+    outputs: usize,
     config: &TrainConfig,
     init_rng: &mut ChaCha8Rng,
     shuffle_rng: &mut ChaCha8Rng,
@@ -349,7 +360,7 @@ fn fit(
     } else {
         InputNormalisation::None
     };
-    let mlp = Mlp::glorot(init_rng, normalisation)?;
+    let mlp = Mlp::glorot(init_rng, normalisation, outputs)?;
     // Plain Adam is AdamW with zero weight decay (Loshchilov & Hutter 2019, alg. 2 with λ = 0).
     let mut adam = AdamW::new(
         mlp.vars(),
@@ -362,12 +373,12 @@ fn fit(
         },
     )?;
     let train_x = mlp.input_tensor(&inputs)?;
-    let train_y = targets(&split.train)?;
+    let train_y = targets(&split.train, outputs)?;
     let holdout = if split.holdout.is_empty() {
         None
     } else {
         let obs: Vec<[f32; INPUT_DIM]> = split.holdout.iter().map(|p| p.observation).collect();
-        Some((mlp.input_tensor(&obs)?, targets(&split.holdout)?))
+        Some((mlp.input_tensor(&obs)?, targets(&split.holdout, outputs)?))
     };
     let n = split.train.len();
     let batch = config.batch_size as usize;
@@ -380,7 +391,7 @@ fn fit(
             let idx = Tensor::from_slice(chunk, chunk.len(), &Device::Cpu)?;
             let x = train_x.index_select(&idx, 0)?;
             let y = train_y.index_select(&idx, 0)?;
-            // Keras `mse`: mean over the batch and the 4 outputs.
+            // Keras `mse`: mean over the batch and the outputs (4 for a pull).
             let loss = candle_nn::loss::mse(&mlp.forward_transformed(&x)?, &y)?;
             adam.backward_step(&loss)?;
             steps += 1;
@@ -402,9 +413,12 @@ fn fit(
     Ok((mlp, log, steps))
 }
 
-fn targets(pairs: &[Pair]) -> candle_core::Result<Tensor> {
-    let flat: Vec<f32> = pairs.iter().flat_map(|p| p.action).collect();
-    Tensor::from_vec(flat, (pairs.len(), OUTPUT_DIM), &Device::Cpu)
+fn targets(pairs: &[Pair], outputs: usize) -> candle_core::Result<Tensor> {
+    let flat: Vec<f32> = pairs
+        .iter()
+        .flat_map(|p| p.action.iter().copied())
+        .collect();
+    Tensor::from_vec(flat, (pairs.len(), outputs), &Device::Cpu)
 }
 
 #[cfg(test)]
@@ -429,7 +443,7 @@ mod tests {
             .map(|i| {
                 let observation: [f32; INPUT_DIM] =
                     std::array::from_fn(|_| rng.random_range(-1.0f32..1.0));
-                let action = std::array::from_fn(|r| {
+                let action: [f32; OUTPUT_DIM] = std::array::from_fn(|r| {
                     (0..INPUT_DIM)
                         .map(|c| a[r * INPUT_DIM + c] * observation[c])
                         .sum::<f32>()
@@ -438,7 +452,7 @@ mod tests {
                 Pair {
                     pose: i as u64,
                     observation,
-                    action,
+                    action: action.to_vec(),
                     reward: 95.0,
                 }
             })

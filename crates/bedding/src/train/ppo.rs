@@ -170,6 +170,13 @@ impl PpoRequest {
     /// The job of this request over `config` (validated first); the PPO settings are validated by [`train_ppo`].
     pub fn into_job(self, mut config: Config) -> Result<PpoJob> {
         config.validate()?;
+        // The PPO actor is as wide as a pull (policy::ACTION_DIM); the other spaces are not trained by it yet.
+        if !config.rollout.action_space.is_pull() {
+            anyhow::bail!(
+                "--action-space: PPO trains pull actions only (its actor outputs 4 numbers), not {}",
+                config.rollout.action_space
+            );
+        }
         if let Some(t) = &self.target {
             config.target = crate::messages::parse_target(t)?;
         }

@@ -15,19 +15,16 @@ use crate::model::{DataProvenance, Model, ModelMetadata};
 use crate::stop::StopToken;
 
 /// The training pairs of `records`: completed rollouts with reward strictly above `min_reward`, in file order;
-/// with `best_per_pose`, only the best of each pose (the first of equal rewards), in pose order. The network
-/// outputs a `pull`, so records of another space give no pairs ([`train_supervised`] refuses such files first).
+/// with `best_per_pose`, only the best of each pose (the first of equal rewards), in pose order.
 pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: bool) -> Vec<Pair> {
     let kept = records
         .iter()
         .filter(|r| r.outcome == OutcomeKind::Completed && r.reward.total > min_reward)
-        .filter_map(|r| {
-            Some(Pair {
-                pose: r.pose,
-                observation: r.observation,
-                action: r.action.as_slice().try_into().ok()?,
-                reward: r.reward.total,
-            })
+        .map(|r| Pair {
+            pose: r.pose,
+            observation: r.observation,
+            action: r.action.clone(),
+            reward: r.reward.total,
         });
     if !best_per_pose {
         return kept.collect();
@@ -89,16 +86,6 @@ pub enum SupervisedError {
         /// The fit's error.
         source: policy::supervised::TrainError,
     },
-    /// The collection holds actions of a space the network cannot output (it outputs a pull's 4 numbers).
-    #[error(
-        "{data}: supervised training of action space {space} is not supported (the network outputs a pull's 4 numbers)"
-    )]
-    UnsupportedSpace {
-        /// The data file.
-        data: PathBuf,
-        /// The collection's space.
-        space: task::ActionSpace,
-    },
     /// The stop token was set; nothing was written.
     #[error("stopped before the last epoch; no model written")]
     Stopped,
@@ -126,12 +113,6 @@ pub fn train_supervised(
         .with_context(|| format!("cannot read data {}", job.data.display()))?;
     let complete = read_complete(&job.data)?;
     let (header, records) = (complete.header, complete.records);
-    if !header.action_space.is_pull() {
-        return Err(SupervisedError::UnsupportedSpace {
-            data: job.data.clone(),
-            space: header.action_space,
-        });
-    }
     let pairs = select_pairs(&records, config.min_reward, config.best_per_pose);
     let streams = TrainStreams {
         init: task::seeds::STREAM_TRAIN_INIT,
@@ -176,7 +157,8 @@ pub fn train_supervised(
         data,
         last.train_mse,
         last.holdout_mse,
-    );
+    )
+    .in_space(header.action_space);
     let model = Model::new(trained.mlp.clone(), metadata)
         .map_err(|e| anyhow::anyhow!("{}: {e}", job.out.display()))?;
     crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;

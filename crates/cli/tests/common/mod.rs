@@ -68,6 +68,7 @@ pub fn random_model(target: Target, seed: u64) -> Model {
     let mlp = Mlp::glorot(
         &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
         InputNormalisation::None,
+        4,
     )
     .unwrap();
     let data = DataProvenance {
