@@ -701,6 +701,59 @@ fn cases() -> Vec<Case> {
     );
     locked.locked = Some("d.jsonl");
     out.push(locked);
+    // Action spaces (docs/ACTIONS.md).
+    out.push(case(
+        "action space",
+        "unknown name",
+        vec![],
+        args(&["sim", "--action-space", "spiral", "--action", "0,0,0,0"]),
+    ));
+    out.push(case(
+        "action space",
+        "four numbers for via-point",
+        vec![],
+        args(&["sim", "--action-space", "via-point", "--action", "0,0,0,0"]),
+    ));
+    out.push(case(
+        "action space",
+        "a pull model asked for two pulls (act)",
+        model(),
+        args(&[
+            "act",
+            "--model",
+            "m.safetensors",
+            "--obs",
+            OBS,
+            "--action-space",
+            "two-pulls",
+        ]),
+    ));
+    out.push(case(
+        "action space",
+        "a pull model asked for a via point (eval)",
+        model(),
+        args(&[
+            "eval",
+            "--model",
+            "m.safetensors",
+            "--action-space",
+            "via-point",
+        ]),
+    ));
+    out.push(case(
+        "action space",
+        "PPO in a space other than pull",
+        vec![],
+        args(&[
+            "train",
+            "--algo",
+            "ppo",
+            "--rollouts",
+            "8",
+            "--action-space",
+            "via-point",
+        ]),
+    ));
     out
 }
 

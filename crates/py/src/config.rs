@@ -80,6 +80,24 @@ impl PyConfig {
         (bed.half_width_m, bed.half_length_m)
     }
 
+    /// The action space (`rollout.action_space`): `pull`, `via-point` or `two-pulls` (docs/ACTIONS.md).
+    #[getter]
+    fn action_space(&self) -> String {
+        backend::task_config(&self.settings)
+            .rollout
+            .action_space
+            .to_string()
+    }
+
+    /// Numbers in one action of the action space: 4, 6 or 8.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        backend::task_config(&self.settings)
+            .rollout
+            .action_space
+            .dim()
+    }
+
     /// A copy with the target (a name, an alias or a code 0-15), the master seed and the XPBD substeps per
     /// control step replaced where given, validated.
     #[pyo3(signature = (*, target=None, seed=None, substeps=None))]

@@ -192,7 +192,9 @@ impl PyRollout {
 
     /// Everything `bedding sim --json` reports about the rollout, as a new dict: `reward` (total and the four
     /// terms), `counts`, `tp`, `fp`, `fn`, `f1`, `outcome`, `diverged` (step, phase, reason; or None), `clipped`,
-    /// `grasp_m`, `grasped_vertex_m`, `release_m`, `nearest_vertex_m`, `steps`, `seed`, `target`.
+    /// `grasp_m`, `grasped_vertex_m`, `release_m`, `nearest_vertex_m` (of the first pull), `action_space`, `pulls`
+    /// (per pull: `grasp_m`, `grasped_vertex_m`, `via_m` or None, `release_m`, `clipped`, `nearest_vertex_m`),
+    /// `steps`, `seed`, `target`.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.result;
         let d = PyDict::new(py);
@@ -231,6 +233,28 @@ impl PyRollout {
         )?;
         d.set_item("release_m", PyArray1::from_slice(py, &r.release_m))?;
         d.set_item("nearest_vertex_m", r.nearest_vertex_m)?;
+        d.set_item("action_space", r.action.space().as_str())?;
+        let pulls = r
+            .pulls
+            .iter()
+            .map(|p| {
+                let pull = PyDict::new(py);
+                pull.set_item("grasp_m", PyArray1::from_slice(py, &p.grasp_m))?;
+                pull.set_item(
+                    "grasped_vertex_m",
+                    PyArray1::from_slice(py, &p.grasped_vertex_m),
+                )?;
+                match p.via_m {
+                    Some(v) => pull.set_item("via_m", PyArray1::from_slice(py, &v))?,
+                    None => pull.set_item("via_m", py.None())?,
+                }
+                pull.set_item("release_m", PyArray1::from_slice(py, &p.release_m))?;
+                pull.set_item("clipped", p.clipped)?;
+                pull.set_item("nearest_vertex_m", p.nearest_vertex_m)?;
+                Ok(pull)
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("pulls", pulls)?;
         let steps = PyDict::new(py);
         steps.set_item("lift", r.steps.lift)?;
         steps.set_item("move", r.steps.r#move)?;

@@ -40,6 +40,26 @@ def test_spaces_are_float32_with_finite_bounds():
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
 
 
+def test_the_action_space_follows_the_configured_space():
+    for space, dim in [("pull", 4), ("via-point", 6), ("two-pulls", 8)]:
+        env = BeddingEnv(config={"rollout": {"action_space": space}})
+        assert env.config.action_space == space
+        assert env.action_space == gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
+
+
+def test_an_action_of_another_size_raises_value_error_and_the_right_size_steps():
+    env = BeddingEnv(config={"rollout": {"action_space": "via-point"}})
+    env.reset(seed=3)
+    with pytest.raises(ValueError, match="expected 6 comma-separated numbers for action space via-point"):
+        env.step(ACTION)
+    # A via point at the release point is the pull, to the bit (docs/ACTIONS.md).
+    via = np.array([0.0, 0.5, 0.0, -0.5, 0.0, -0.5], dtype=np.float32)
+    _, reward, *_ = env.step(via)
+    pull = BeddingEnv()
+    pull.reset(seed=3)
+    assert reward == pull.step(ACTION)[1]
+
+
 def test_an_episode_is_one_step_and_info_carries_the_breakdown():
     env = BeddingEnv()
     obs, reset_info = env.reset(seed=3)

@@ -86,7 +86,19 @@ def test_vector_env_rejects_bad_input():
         BeddingVectorEnv(num_envs=2, num_threads=0)
     envs = BeddingVectorEnv(num_envs=2, num_threads=1)
     envs.reset(seed=1)
-    with pytest.raises(ValueError, match=r"expected shape \(2, 4\)"):
+    with pytest.raises(ValueError, match=r"expected shape \(2, 4\) for action space pull"):
         envs.step(np.zeros((3, 4), dtype=np.float32))
     with pytest.raises(ValueError, match="actions row 1: component 2 \\(release x\\) is 2"):
         envs.step(np.array([[0, 0, 0, 0], [0, 0, 2, 0]], dtype=np.float32))
+
+
+def test_vector_env_takes_actions_of_the_configured_space():
+    envs = BeddingVectorEnv(num_envs=2, num_threads=1, config={"rollout": {"action_space": "two-pulls"}})
+    assert envs.single_action_space.shape == (8,)
+    assert envs.action_space.shape == (2, 8)
+    envs.reset(seed=1)
+    with pytest.raises(ValueError, match=r"expected shape \(2, 8\) for action space two-pulls"):
+        envs.step(np.zeros((2, 4), dtype=np.float32))
+    _, rewards, *_ = envs.step(np.zeros((2, 8), dtype=np.float32))
+    assert rewards.shape == (2,)
+    envs.close()

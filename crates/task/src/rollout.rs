@@ -14,6 +14,10 @@
 //!    on its surface at rest); settle 50 steps;
 //! 7. score the final blanket (coverage, reward with the scene's pruning, metrics).
 //!
+//! The opt-in action spaces (docs/ACTIONS.md) run steps 2 to 6 once per pull of the action: a `via-point` action
+//! moves through its via point along two straight segments, each at the pull's speed; a `two-pulls` action runs
+//! the whole schedule twice, the second grasp on the blanket the first left. Step 7 scores the final blanket once.
+//!
 //! A diverged simulation (non-finite or exploding velocities) is an [`Outcome`], not an error: the rollout stops
 //! and scores the scene's worst possible reward, so optimisers carry on.
 

@@ -272,6 +272,13 @@ fn validate(picture: &RolloutPicture) -> Result<(), RenderError> {
     }
     check_finite("grasp_m", 0, &picture.grasp_m)?;
     check_finite("release_m", 0, &picture.release_m)?;
+    if let Some(via) = &picture.via_m {
+        check_finite("via_m", 0, via)?;
+    }
+    if let Some([grasp, release]) = &picture.second_pull_m {
+        check_finite("second_pull_m", 0, grasp)?;
+        check_finite("second_pull_m", 1, release)?;
+    }
     Ok(())
 }
 

@@ -161,6 +161,10 @@ fn with_rollout_picture<T>(
         states_after: &states_after,
         grasp_m,
         release_m,
+        via_m: rollout.and_then(|r| r.pulls[0].via_m),
+        second_pull_m: rollout
+            .and_then(|r| r.pulls.get(1))
+            .map(|p| [p.grasped_vertex_m, p.release_m]),
         title,
         caption,
     })

@@ -47,6 +47,12 @@ class Config:
     @property
     def bed_half_extent_m(self) -> tuple[float, float]:
         """Half the mattress's width and length, metres."""
+    @property
+    def action_space(self) -> str:
+        """The action space (``rollout.action_space``): ``pull``, ``via-point`` or ``two-pulls``."""
+    @property
+    def action_dim(self) -> int:
+        """Numbers in one action of the action space: 4, 6 or 8."""
     def with_overrides(
         self,
         *,

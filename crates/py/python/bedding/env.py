@@ -38,11 +38,14 @@ class BeddingEnv(gym.Env[np.ndarray, np.ndarray]):
         substeps: XPBD substeps per control step (``bedding sim --substeps``).
 
     Observation: 12 float32 (x, y in metres and yaw in radians of both knees and both elbows).
-    Action: Box(-1, 1, (4,), float32): grasp x, grasp y, release x, release y in normalised bed units.
+    Action: Box(-1, 1, (4,), float32): grasp x, grasp y, release x, release y in normalised bed units; with
+    ``rollout.action_space`` ``via-point`` (6,) with a via point between them, ``two-pulls`` (8,) two pulls
+    (docs/ACTIONS.md). An action of another size raises ValueError.
     Reward: the task's reward (float32 widened to float). ``terminated`` is always True, ``truncated`` False.
     ``info`` of ``step``: ``reward`` (total and the four terms), ``counts``, ``tp``, ``fp``, ``fn``, ``f1``,
     ``outcome`` and ``diverged`` (step, phase, reason), ``clipped``, ``grasp_m``, ``grasped_vertex_m``,
-    ``release_m`` (metres), ``nearest_vertex_m``, ``steps``, ``seed``, ``target``.
+    ``release_m`` (metres, of the first pull), ``nearest_vertex_m``, ``action_space``, ``pulls`` (each pull's points),
+    ``steps``, ``seed``, ``target``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 1}  # noqa: RUF012
@@ -66,7 +69,7 @@ class BeddingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.pose = pose
         self.render_mode = render_mode
         self.observation_space = observation_space(self.config)
-        self.action_space = action_space()
+        self.action_space = action_space(self.config)
         self._scene: Scene | None = None
         self._rollout: Rollout | None = None
 

@@ -23,9 +23,11 @@ def observation_space(config: Config) -> spaces.Box:
     return spaces.Box(low=-high, high=high, dtype=np.float32)
 
 
-def action_space() -> spaces.Box:
-    """The action (gx, gy, rx, ry): grasp and release points in normalised bed units, each in [-1, 1]."""
-    return spaces.Box(low=-1.0, high=1.0, shape=(4,), dtype=np.float32)
+def action_space(config: Config) -> spaces.Box:
+    """The action of the configured action space (``rollout.action_space``, docs/ACTIONS.md) in normalised bed
+    units, each in [-1, 1]: (gx, gy, rx, ry) for ``pull``, (gx, gy, vx, vy, rx, ry) for ``via-point``, both pulls'
+    four for ``two-pulls``."""
+    return spaces.Box(low=-1.0, high=1.0, shape=(config.action_dim,), dtype=np.float32)
 
 
 def draw_scene_seed(rng: np.random.Generator) -> int:

@@ -69,7 +69,7 @@ class BeddingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.pool = ThreadPool(num_threads if num_threads is not None else (os.cpu_count() or 1))
         self.single_observation_space = observation_space(self.config)
-        self.single_action_space = action_space()
+        self.single_action_space = action_space(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
@@ -142,8 +142,12 @@ class BeddingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if self._scenes is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         actions = np.asarray(actions, dtype=np.float32)
-        if actions.shape != (self.num_envs, 4):
-            raise ValueError(f"actions: expected shape ({self.num_envs}, 4), got {tuple(actions.shape)}")
+        dim = self.config.action_dim
+        if actions.shape != (self.num_envs, dim):
+            raise ValueError(
+                f"actions: expected shape ({self.num_envs}, {dim}) for action space {self.config.action_space}, "
+                f"got {tuple(actions.shape)}"
+            )
         scenes = self._scenes
         rollouts = rollout_pairs(scenes, actions, pool=self.pool)
         rewards = np.array([r.reward for r in rollouts], dtype=np.float64)

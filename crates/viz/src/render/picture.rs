@@ -96,6 +96,12 @@ pub struct RolloutPicture<'a> {
     pub grasp_m: [f32; 2],
     /// Release point (x, y), metres.
     pub release_m: [f32; 2],
+    /// The via point the first pull's move passed through (x, y), metres: a `via-point` action
+    /// (docs/ACTIONS.md); the arrow then bends there.
+    pub via_m: Option<[f32; 2]>,
+    /// The second pull of a `two-pulls` action: its grasp point actually used and its release point (x, y),
+    /// metres, drawn as a second arrow.
+    pub second_pull_m: Option<[[f32; 2]; 2]>,
     /// One-line title, e.g. "target: lower-legs   seed 3".
     pub title: String,
     /// Caption under the picture, e.g. the reward breakdown and F1 score; wrapped if long.

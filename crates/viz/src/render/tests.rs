@@ -5,7 +5,7 @@ use glam::{Vec2, Vec3};
 use tiny_skia::Pixmap;
 
 use super::canvas::{self, Rgb};
-use super::top_view::{ARROW, BLANKET_EDGE, TopView};
+use super::top_view::{ARROW, BLANKET_EDGE, SECOND_ARROW, TopView};
 use super::{
     IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, Layout, PointState, RenderError, RolloutPicture,
     render_rollout_png,
@@ -176,6 +176,8 @@ impl SyntheticScene {
             states_after: &self.states_after,
             grasp_m: [0.05, 0.62],
             release_m: [-0.15, -0.35],
+            via_m: None,
+            second_pull_m: None,
             title: "target: lower-legs   seed 3".to_owned(),
             caption: "reward 87.3 (target +92.1, non-target -4.8, head 0.0)   F1 0.93".to_owned(),
         }
@@ -405,6 +407,39 @@ fn arrow_colour_runs_along_the_segment_from_grasp_to_release() {
     assert!(channel_distance(beside, ARROW) > 60);
 }
 
+/// Whether the arrow colour `colour` covers the middle 80% of the segment `from`-`to` (canvas pixels).
+fn arrow_along(pixmap: &Pixmap, from: (f32, f32), to: (f32, f32), colour: Rgb) -> bool {
+    (1..=16).all(|step| {
+        let t = 0.1 + 0.8 * step as f32 / 16.0;
+        let (x, y) = (from.0 + (to.0 - from.0) * t, from.1 + (to.1 - from.1) * t);
+        channel_distance(rgb_at(pixmap, x, y), colour) <= 8
+    })
+}
+
+#[test]
+fn a_via_point_bends_the_arrow_and_a_second_pull_has_its_own() {
+    let scene = SyntheticScene::new();
+    let mut picture = scene.picture();
+    let via_m = [0.3, 0.1];
+    picture.via_m = Some(via_m);
+    picture.second_pull_m = Some([[-0.3, 0.4], [-0.25, -0.6]]);
+    let pixmap = render_and_decode(&picture);
+    let layout = Layout::new(&picture);
+    let px = |p: [f32; 2]| canvas_px(&layout.after, p[0], p[1]);
+    let (grasp, via, release) = (px(picture.grasp_m), px(via_m), px(picture.release_m));
+    assert!(arrow_along(&pixmap, grasp, via, ARROW));
+    assert!(arrow_along(&pixmap, via, release, ARROW));
+    // The straight pull's arrow is gone: its midpoint is off both segments.
+    let mid = (0.5 * (grasp.0 + release.0), 0.5 * (grasp.1 + release.1));
+    assert!(channel_distance(rgb_at(&pixmap, mid.0, mid.1), ARROW) > 60);
+    assert!(arrow_along(
+        &pixmap,
+        px([-0.3, 0.4]),
+        px([-0.25, -0.6]),
+        SECOND_ARROW
+    ));
+}
+
 #[test]
 fn blanket_region_differs_from_bare_mattress_in_the_after_panel() {
     let scene = SyntheticScene::new();
@@ -485,6 +520,8 @@ fn empty_scene_renders() {
         states_after: &[],
         grasp_m: [0.0, 0.0],
         release_m: [0.0, 0.0],
+        via_m: None,
+        second_pull_m: None,
         title: String::new(),
         caption: String::new(),
     };

@@ -28,6 +28,8 @@ pub(crate) const BLANKET_EDGE: Rgb = Rgb(0x1F, 0x4E, 0x7A);
 pub(crate) const EARLIER_BLANKET_EDGE: Rgb = Rgb(0x5F, 0x66, 0x73);
 /// The grasp-to-release arrow.
 pub(crate) const ARROW: Rgb = Rgb(0x14, 0x14, 0x14);
+/// The second pull's arrow (a `two-pulls` action).
+pub(crate) const SECOND_ARROW: Rgb = Rgb(0xB0, 0x3A, 0x2E);
 /// Orientation labels (HEAD, FEET, R, L).
 const LABEL: Rgb = Rgb(0x6A, 0x66, 0x60);
 
@@ -127,7 +129,19 @@ impl TopView {
         self.draw_points(&mut panel, picture.points, scene.states);
         let grasp = self.to_panel_px(picture.grasp_m[0], picture.grasp_m[1]);
         let release = self.to_panel_px(picture.release_m[0], picture.release_m[1]);
-        canvas::draw_arrow(&mut panel, grasp, release, ARROW);
+        match picture.via_m {
+            // A via point bends the arrow: one arrow per straight segment of the move.
+            Some(v) => {
+                let via = self.to_panel_px(v[0], v[1]);
+                canvas::draw_arrow(&mut panel, grasp, via, ARROW);
+                canvas::draw_arrow(&mut panel, via, release, ARROW);
+            }
+            None => canvas::draw_arrow(&mut panel, grasp, release, ARROW),
+        }
+        if let Some([g, r]) = picture.second_pull_m {
+            let (g, r) = (self.to_panel_px(g[0], g[1]), self.to_panel_px(r[0], r[1]));
+            canvas::draw_arrow(&mut panel, g, r, SECOND_ARROW);
+        }
         self.draw_orientation_labels(&mut panel, picture.bed_half_extent_m);
         canvas::place_framed(
             canvas_pixmap,

@@ -50,8 +50,9 @@ const GRIPPER_OPEN_RGB: [u8; 3] = [0x90, 0x90, 0x90];
 pub(crate) enum Stage {
     /// The blanket after the drop, before the grasp.
     Settled,
-    /// A control step of the rollout.
-    Step(Phase, u32),
+    /// A control step of the rollout: its phase, the index of its pull (0-based; 1 for the second of
+    /// `two-pulls`) and the step.
+    Step(Phase, u32, u32),
 }
 
 /// The moving state of one recorded frame.
@@ -194,13 +195,22 @@ pub(crate) fn outcome_text(outcome: &Outcome) -> String {
     }
 }
 
-/// The phase as the label shows it (the grasp happens at the start of the lift, the release before the settle).
+/// The phase as the label shows it (the grasp happens at the start of the lift, the release before the settle),
+/// after `pull N: ` from the second pull of a `two-pulls` action on.
 fn stage_text(stage: Stage) -> String {
-    match stage {
-        Stage::Settled => "drop (settled)".into(),
-        Stage::Step(Phase::Lift, step) => format!("grasp + lift   step {step}"),
-        Stage::Step(Phase::Settle, step) => format!("release + settle   step {step}"),
-        Stage::Step(phase, step) => format!("{}   step {step}", phase_name(phase)),
+    let (phase, pull, step) = match stage {
+        Stage::Settled => return "drop (settled)".into(),
+        Stage::Step(phase, pull, step) => (phase, pull, step),
+    };
+    let pull = if pull > 0 {
+        format!("pull {}: ", pull + 1)
+    } else {
+        String::new()
+    };
+    match phase {
+        Phase::Lift => format!("{pull}grasp + lift   step {step}"),
+        Phase::Settle => format!("{pull}release + settle   step {step}"),
+        phase => format!("{pull}{}   step {step}", phase_name(phase)),
     }
 }
 
@@ -432,6 +442,18 @@ pub(crate) fn body_points_update(scene: &Scene, covered: &[bool], time_ns: u64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_second_pulls_frames_say_so_and_the_first_pulls_read_as_before() {
+        assert_eq!(
+            stage_text(Stage::Step(Phase::Lift, 0, 3)),
+            "grasp + lift   step 3"
+        );
+        assert_eq!(
+            stage_text(Stage::Step(Phase::Settle, 1, 700)),
+            "pull 2: release + settle   step 700"
+        );
+    }
 
     #[test]
     fn capsule_cylinder_points_its_axis_along_the_segment() {

@@ -103,7 +103,7 @@ impl Snapshot {
     /// Copies `view` into this snapshot, reusing its buffer.
     fn overwrite(&mut self, view: &StepView, dt_ns: u64) {
         self.time_ns = (u64::from(view.step) + 1) * dt_ns;
-        self.stage = Stage::Step(view.phase, view.step);
+        self.stage = Stage::Step(view.phase, view.pull, view.step);
         self.positions.clear();
         self.positions.extend_from_slice(&view.cloth.positions);
         self.gripper_centre = view.gripper.centre;
