@@ -223,7 +223,8 @@ impl PyScene {
         self.scene.drop_steps
     }
 
-    /// Rolls out one action `(gx, gy, rx, ry)`, each in [-1, 1] (ValueError otherwise), with the GIL released.
+    /// Rolls out one action of the scene's action space (`(gx, gy, rx, ry)` for the default pull; docs/ACTIONS.md),
+    /// each number in [-1, 1] (ValueError otherwise, or for another count), with the GIL released.
     fn rollout(&self, py: Python<'_>, action: &Bound<'_, PyAny>) -> PyResult<PyRollout> {
         let action = parse_action(action, self.scene.config.rollout.action_space)?;
         let scene = Arc::clone(&self.scene);
@@ -231,8 +232,9 @@ impl PyScene {
         Ok(PyRollout::new(scene, result))
     }
 
-    /// Rolls out every row of an N x 4 array of actions from this scene, in parallel on `pool` (the global pool
-    /// when None) with the GIL released; results in row order, the same whatever the thread count.
+    /// Rolls out every row of an N x D array of actions (D the action space's dimension, 4 for a pull) from this
+    /// scene, in parallel on `pool` (the global pool when None) with the GIL released; results in row order, the
+    /// same whatever the thread count.
     #[pyo3(signature = (actions, *, pool=None))]
     fn rollout_batch(
         &self,

@@ -88,8 +88,8 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
     )?;
     let action = model.act(&observation, config.seed)?;
     let target = model.target().expect("a model file names its target");
-    let grasp = action.grasp_m(&config.bed);
-    let release = action.release_m(&config.bed);
+    let pulls = action.pulls(&config.bed);
+    let (grasp, release) = (pulls[0].grasp_m, pulls[0].release_m);
     if json_output {
         let v = json!({
             "model": args.model.display().to_string(),
@@ -97,19 +97,36 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
             "target": target,
             "observation": observation.0,
             "action": action.unit(),
+            "action_space": action.space(),
             "grasp_m": grasp,
             "release_m": release,
+            "pulls": pulls.iter().map(|p| json!({
+                "grasp_m": p.grasp_m,
+                "via_m": p.via_m,
+                "release_m": p.release_m,
+            })).collect::<Vec<_>>(),
         });
         println!("{v}");
     } else {
-        let u = action.unit();
         println!("policy {} ({target})", args.model.display());
-        println!("  grasp    x {:+.4} m, y {:+.4} m", grasp[0], grasp[1]);
-        println!("  release  x {:+.4} m, y {:+.4} m", release[0], release[1]);
-        println!(
-            "  action   {:+.6}, {:+.6}, {:+.6}, {:+.6} (normalised)",
-            u[0], u[1], u[2], u[3]
-        );
+        for (k, p) in pulls.iter().enumerate() {
+            if pulls.len() > 1 {
+                println!("  pull {}", k + 1);
+            }
+            println!(
+                "  grasp    x {:+.4} m, y {:+.4} m",
+                p.grasp_m[0], p.grasp_m[1]
+            );
+            if let Some(v) = p.via_m {
+                println!("  via      x {:+.4} m, y {:+.4} m", v[0], v[1]);
+            }
+            println!(
+                "  release  x {:+.4} m, y {:+.4} m",
+                p.release_m[0], p.release_m[1]
+            );
+        }
+        let u: Vec<String> = action.unit().iter().map(|v| format!("{v:+.6}")).collect();
+        println!("  action   {} (normalised)", u.join(", "));
         println!("  frame    bed centre origin, +x the person's right, +y toward the feet, metres");
     }
     Ok(ExitCode::SUCCESS)

@@ -73,14 +73,22 @@ pub fn budget_request(args: &ReproduceArgs) -> Result<BudgetRequest> {
     })
 }
 
-/// The command line that regenerates this run.
-pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u64>) -> String {
+/// The command line that regenerates this run (`--action-space` named when the run's space is not `pull`).
+pub fn command_line(
+    args: &ReproduceArgs,
+    config: Option<&Path>,
+    seed: Option<u64>,
+    action_space: task::ActionSpace,
+) -> String {
     let mut c = String::from("bedding");
     if let Some(p) = config {
         let _ = write!(c, " --config {}", p.display());
     }
     if let Some(s) = seed {
         let _ = write!(c, " --seed {s}");
+    }
+    if !action_space.is_pull() {
+        let _ = write!(c, " --action-space {action_space}");
     }
     c += " reproduce";
     if !args.targets.is_empty() {
@@ -135,7 +143,7 @@ pub fn run(
             .collect::<Result<_>>()?
     };
     let budget = Budget::new(&budget_request(args)?, &config.collect)?;
-    let command = command_line(args, config_path, seed);
+    let command = command_line(args, config_path, seed, config.rollout.action_space);
     let job = ReproduceJob {
         config,
         targets,
@@ -242,13 +250,22 @@ mod tests {
             ..args(true)
         };
         assert_eq!(
-            command_line(&a, Some(Path::new("c.toml")), Some(7)),
+            command_line(
+                &a,
+                Some(Path::new("c.toml")),
+                Some(7),
+                task::ActionSpace::Pull
+            ),
             "bedding --config c.toml --seed 7 reproduce --targets left-arm,upper-body --quick \
              --oracle-episodes 4 --min-reward 50 --ppo-presets tuned --ppo-rollouts 96 --out results"
         );
         assert_eq!(
-            command_line(&args(false), None, None),
+            command_line(&args(false), None, None, task::ActionSpace::Pull),
             "bedding reproduce --out results"
+        );
+        assert_eq!(
+            command_line(&args(false), None, None, task::ActionSpace::TwoPulls),
+            "bedding --action-space two-pulls reproduce --out results"
         );
     }
 }

@@ -122,9 +122,9 @@ class Scene:
     @property
     def drop_steps(self) -> int: ...
     def rollout(self, action: npt.ArrayLike) -> Rollout:
-        """Rolls out one action (gx, gy, rx, ry), each in [-1, 1]."""
+        """Rolls out one action of the action space ((gx, gy, rx, ry) for a pull), each in [-1, 1]."""
     def rollout_batch(self, actions: npt.ArrayLike, *, pool: ThreadPool | None = None) -> list[Rollout]:
-        """Rolls out every row of an N x 4 array in parallel."""
+        """Rolls out every row of an N x D array (D the action space's dimension) in parallel."""
     def picture(self) -> npt.NDArray[np.uint8]:
         """The settled scene as an H x W x 3 picture."""
 
