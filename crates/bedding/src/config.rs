@@ -86,7 +86,12 @@ impl Config {
 
     /// The defaults as pretty TOML.
     pub fn default_toml() -> String {
-        toml::to_string_pretty(&Config::default()).expect("the default config serialises")
+        Config::default().to_toml()
+    }
+
+    /// This configuration as pretty TOML: a file that, passed as `--config`, gives this configuration back.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a configuration serialises")
     }
 
     /// The task part of the configuration.
@@ -145,6 +150,15 @@ mod tests {
     fn default_toml_round_trips() {
         let parsed: Config = toml::from_str(&Config::default_toml()).unwrap();
         assert_eq!(parsed, Config::default());
+    }
+
+    #[test]
+    fn a_changed_config_round_trips_through_its_toml() {
+        let mut config = Config::default();
+        config.seed = 7;
+        config.cloth.self_collision = true;
+        let parsed: Config = toml::from_str(&config.to_toml()).unwrap();
+        assert_eq!(parsed, config);
     }
 
     #[test]

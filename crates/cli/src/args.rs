@@ -42,7 +42,7 @@ pub struct Args {
 pub enum Command {
     /// Run one rollout and print its reward breakdown.
     Sim(SimArgs),
-    /// Print the default configuration as TOML.
+    /// Print the configuration as TOML: the built-in defaults with `--config` and `--seed` applied.
     Config,
     /// Collect CMA-ES rollouts over random poses (the paper's self-supervised data), crash-safe and resumable.
     Collect(CollectArgs),

@@ -222,3 +222,21 @@ fn config_prints_the_default_toml() {
         "{text}"
     );
 }
+
+#[test]
+fn config_prints_the_configuration_in_effect() {
+    let dir = std::env::temp_dir().join(format!("bedding-cli-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("selfcol.toml");
+    std::fs::write(&file, "[cloth]\nself_collision = true\n").unwrap();
+    let out = bedding(&["--seed", "7", "--config", file.to_str().unwrap(), "config"]);
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("self_collision = true"), "{text}");
+    assert!(text.lines().any(|l| l == "seed = 7"), "{text}");
+    // Written back as a file, the printed configuration is the one in effect.
+    std::fs::write(&file, &text).unwrap();
+    let again = bedding(&["--config", file.to_str().unwrap(), "config"]);
+    assert_eq!(String::from_utf8(again.stdout).unwrap(), text);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -54,7 +54,7 @@ pub fn dispatch(args: Args) -> Result<ExitCode> {
         Command::Bench(b) => bench::run(config, &b, args.json),
         Command::Export(x) => export::run(config, &x, args.json),
         Command::Config => {
-            print!("{}", Config::default_toml());
+            print!("{}", config.to_toml());
             Ok(ExitCode::SUCCESS)
         }
     }
