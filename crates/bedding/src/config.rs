@@ -116,9 +116,11 @@ impl Config {
     }
 }
 
-/// FNV-1a 64 (16 hex digits) of the compact JSON of a configuration tree.
+/// FNV-1a 64 (16 hex digits) of the compact JSON of a configuration tree's canonical form
+/// ([`crate::canonical`]: later keys at their defaults left out).
 pub fn config_hash(config_json: &serde_json::Value) -> String {
-    let text = serde_json::to_string(config_json).expect("a JSON tree serialises");
+    let canonical = crate::canonical::canonical(config_json, &Config::default().to_json());
+    let text = serde_json::to_string(&canonical).expect("a JSON tree serialises");
     crate::dataset::fnv1a_hex(text.as_bytes())
 }
 

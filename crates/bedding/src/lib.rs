@@ -25,6 +25,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod canonical;
 pub mod collect;
 pub mod config;
 pub mod dataset;

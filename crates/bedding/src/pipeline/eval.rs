@@ -8,8 +8,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use human::Target;
 use serde_json::json;
+use task::TaskConfig;
 use viz::plot::figures::eval_figure;
 
+use crate::canonical::canonical;
 use crate::collect::CollectConfig;
 use crate::config::Config;
 use crate::dataset::fnv1a_hex;
@@ -62,7 +64,7 @@ fn eval_inputs_fnv1a(
     let oracle = oracle.map(serde_json::to_value).transpose()?;
     let inputs = json!({
         "version": env!("CARGO_PKG_VERSION"),
-        "task": config.task(),
+        "task": canonical(&serde_json::to_value(config.task())?, &serde_json::to_value(TaskConfig::default())?),
         "target": target,
         "seed": config.seed,
         "eval": eval,

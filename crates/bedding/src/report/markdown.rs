@@ -6,7 +6,6 @@ use std::fmt::Write as _;
 use policy::ppo::PpoConfig;
 
 use crate::config::Config;
-use crate::dataset::fnv1a_hex;
 use crate::pipeline::budget::{Budget, ppo_iterations};
 use crate::pipeline::paper::{
     PAPER_COLLECT_ROLLOUTS, PAPER_EPISODES, PAPER_PPO_ROLLOUTS, paper_ppo_row, paper_row,
@@ -63,8 +62,6 @@ pub fn results_markdown(
         );
     }
     let _ = writeln!(md, "Regenerate with:\n\n```sh\n{command}\n```\n");
-    let config_json = serde_json::to_string(&serde_json::to_value(config).unwrap_or_default())
-        .unwrap_or_default();
     let default_config = *config
         == Config {
             seed: config.seed,
@@ -82,7 +79,7 @@ pub fn results_markdown(
         } else {
             "custom (--config)"
         },
-        fnv1a_hex(config_json.as_bytes()),
+        crate::config::config_hash(&config.to_json()),
         config.grid.n_x,
         config.grid.n_y,
         config.physics.substeps

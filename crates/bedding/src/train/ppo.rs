@@ -17,6 +17,7 @@ use policy::ppo::{
 use serde::{Deserialize, Serialize};
 use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
 
+use crate::canonical::canonical;
 use crate::config::Config;
 use crate::dataset::pose_seed;
 use crate::ppo_model::PpoModel;
@@ -138,10 +139,27 @@ pub fn read_checkpoint(
             c.run.seed
         ));
     }
-    if c.task != task_json {
+    if !same_simulator(&c.task, task_json) {
         return Err(ResumeError::OtherSimulator);
     }
     Ok(c.run)
+}
+
+/// Whether two task configurations (compact JSON) are the same simulator: equal canonical forms
+/// ([`crate::canonical`]), so a checkpoint made before a later key existed resumes under that key's default.
+fn same_simulator(stored_json: &str, task_json: &str) -> bool {
+    // The defaults through the same text form as the two sides (f32 values printed shortest, then read as f64).
+    let defaults: serde_json::Value = serde_json::to_string(&TaskConfig::default())
+        .ok()
+        .and_then(|text| serde_json::from_str(&text).ok())
+        .unwrap_or_default();
+    match (
+        serde_json::from_str::<serde_json::Value>(stored_json),
+        serde_json::from_str::<serde_json::Value>(task_json),
+    ) {
+        (Ok(a), Ok(b)) => canonical(&a, &defaults) == canonical(&b, &defaults),
+        _ => false,
+    }
 }
 
 /// What a front end asks PPO to train, as the flags of `bedding train --algo ppo` give it (the Python `train_ppo`
@@ -362,4 +380,33 @@ pub fn log_csv(log: &[IterationLog]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The simulator configuration stored in a committed checkpoint of docs/results (written before the fidelity
+    /// keys existed).
+    fn committed_checkpoint_task() -> String {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../docs/results/upper-body/ppo-paper.ckpt.json");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        v["task"].as_str().unwrap().to_string()
+    }
+
+    #[test]
+    fn a_checkpoint_made_before_later_keys_existed_is_the_default_simulator() {
+        let task = serde_json::to_string(&TaskConfig::default()).unwrap();
+        assert!(same_simulator(&committed_checkpoint_task(), &task));
+    }
+
+    #[test]
+    fn a_later_key_off_its_default_is_another_simulator() {
+        let mut task = TaskConfig::default();
+        task.cloth.self_collision = true;
+        let task = serde_json::to_string(&task).unwrap();
+        assert!(!same_simulator(&committed_checkpoint_task(), &task));
+    }
 }
