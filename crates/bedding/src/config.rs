@@ -156,8 +156,10 @@ mod tests {
 
     #[test]
     fn a_changed_config_round_trips_through_its_toml() {
-        let mut config = Config::default();
-        config.seed = 7;
+        let mut config = Config {
+            seed: 7,
+            ..Config::default()
+        };
         config.cloth.self_collision = true;
         let parsed: Config = toml::from_str(&config.to_toml()).unwrap();
         assert_eq!(parsed, config);
