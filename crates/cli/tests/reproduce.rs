@@ -73,7 +73,9 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
     for needle in [
         "bedding --config fast.toml reproduce --targets upper-body --collect-rollouts 48 --episodes 3 --oracle-episodes 2 --min-reward -1000 --ppo-rollouts 32 --out out",
-        "| target | paper supervised F1 | ours supervised F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |",
+        "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |",
+        "| upper-body | supervised all-poses |",
+        "[supervised all-poses varied body](upper-body/eval-supervised-all-poses-vary-body.png)",
         "| upper-body | 0.96 |",
         "91.5 (+-4.6)",
         "92.9 (+-3.4)",
@@ -173,7 +175,7 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
                     "{name}: the same poses"
                 );
                 assert_eq!(
-                    f1_row[4 + i],
+                    f1_row[5 + i],
                     format!("{:.2}", v["mean_f1"].as_f64().unwrap())
                 );
             }
@@ -187,6 +189,49 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         assert_eq!(r["resumed_iterations"], 0);
         assert!(r["original"]["mean_f1"].is_number(), "{r}");
     }
+    // The supervised preset: its model is what `bedding train --holdout 0` writes from the same collection, and it
+    // is evaluated on the same poses; the table's cell and results.json are its original-conditions report.
+    let preset = json(&t.join("eval-supervised-all-poses-original.json"));
+    assert_eq!(pose_seeds(&preset), pose_seeds(&supervised));
+    assert_eq!(
+        f1_row[3],
+        format!("{:.2}", preset["mean_f1"].as_f64().unwrap())
+    );
+    for condition in ["vary-blanket", "vary-body"] {
+        let name = format!("eval-supervised-all-poses-{condition}");
+        assert_eq!(
+            json(&t.join(format!("{name}.json")))["episode_results"]
+                .as_array()
+                .unwrap()
+                .len(),
+            3,
+            "{name}"
+        );
+        assert_eq!(png_size(&t.join(format!("{name}.png"))), (1280, 464));
+    }
+    let r = &results["targets"][0]["supervised_presets"][0];
+    assert_eq!(r["preset"], "all-poses");
+    assert_eq!(r["original"]["mean_f1"], preset["mean_f1"]);
+    assert_eq!(r["model"]["pairs_holdout"], 0);
+    ok(&bedding(
+        &dir,
+        &[
+            "train",
+            "--data",
+            "out/upper-body/collect.jsonl",
+            "--min-reward",
+            "-1000",
+            "--holdout",
+            "0",
+            "--out",
+            "all-poses.safetensors",
+        ],
+    ));
+    assert_eq!(
+        std::fs::read(dir.join("all-poses.safetensors")).unwrap(),
+        std::fs::read(t.join("model-all-poses.safetensors")).unwrap()
+    );
+
     // The paper preset's model is byte for byte what `bedding train --algo ppo` writes with the same flags.
     ok(&bedding(
         &dir,
@@ -237,12 +282,13 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         2,
         "{stderr}"
     );
-    // 11 reports: the model's 3, each preset's 3, random, oracle; all but the two above are reused.
+    // 14 reports: the model's 3, the supervised preset's 3, each PPO preset's 3, random, oracle; all but the two
+    // above are reused.
     assert_eq!(
         stderr
             .matches("(same inputs as the report on disk, reused)")
             .count(),
-        9,
+        12,
         "{stderr}"
     );
     assert_eq!(
@@ -307,6 +353,10 @@ fn bad_targets_and_budgets_are_one_line_errors() {
         (
             vec!["reproduce", "--ppo-rollouts", "0", "--out", "o"],
             "--ppo-rollouts must be at least 1",
+        ),
+        (
+            vec!["reproduce", "--supervised-presets", "bogus", "--out", "o"],
+            "--supervised-presets: unknown preset \"bogus\" (all-poses or none)",
         ),
     ] {
         let out = bedding(&dir, &args);

@@ -1,5 +1,5 @@
 //! The counts of one reproduction run: the paper's budget, or the `--quick` smoke run's, with the caller's
-//! overrides; and the PPO preset list.
+//! overrides; and the PPO preset list (the supervised presets' list is in [`crate::pipeline::supervised_presets`]).
 
 use anyhow::Result;
 use policy::ppo::{PpoConfig, Preset};
@@ -11,6 +11,7 @@ use crate::pipeline::paper::{
     QUICK_COLLECT_ROLLOUTS, QUICK_EPISODES, QUICK_ORACLE_EPISODES, QUICK_ORACLE_ROLLOUTS,
     QUICK_PPO_ROLLOUTS, QUICK_ROLLOUTS_PER_POSE,
 };
+use crate::pipeline::supervised_presets::SupervisedPreset;
 
 /// What the caller asks for: a full or `--quick` run and the counts it overrides (`None`: the run's default).
 /// The error messages name the CLI flag of each field (`--episodes` for `episodes`, ...).
@@ -28,6 +29,8 @@ pub struct BudgetRequest {
     pub oracle_rollouts: Option<u32>,
     /// Train on rollouts whose reward is strictly above this (the paper: 90).
     pub min_reward: f32,
+    /// Supervised presets trained and evaluated per target beside the paper's protocol, in order.
+    pub supervised_presets: Vec<SupervisedPreset>,
     /// PPO presets trained and evaluated per target, in order (empty: no PPO).
     pub ppo_presets: Vec<Preset>,
     /// PPO training rollouts per target and preset.
@@ -35,9 +38,10 @@ pub struct BudgetRequest {
 }
 
 impl Default for BudgetRequest {
-    /// The paper's full run: reward filter 90, both PPO presets.
+    /// The paper's full run: reward filter 90, every supervised preset, both PPO presets.
     fn default() -> BudgetRequest {
         BudgetRequest {
+            supervised_presets: SupervisedPreset::ALL.to_vec(),
             quick: false,
             collect_rollouts: None,
             episodes: None,
@@ -91,6 +95,8 @@ pub struct Budget {
     pub epochs: u32,
     /// Training filter: rollouts with reward strictly above this.
     pub min_reward: f32,
+    /// Supervised presets trained per target beside the paper's protocol, in order.
+    pub supervised_presets: Vec<SupervisedPreset>,
     /// PPO presets trained per target, in order (empty: no PPO).
     pub ppo_presets: Vec<Preset>,
     /// PPO training rollouts per target and preset asked for (each preset rounds it up to whole iterations).
@@ -146,6 +152,7 @@ impl Budget {
             oracle_rollouts: request.oracle_rollouts.unwrap_or(oracle_rollouts),
             epochs: policy::supervised::TrainConfig::default().epochs,
             min_reward: request.min_reward,
+            supervised_presets: request.supervised_presets.clone(),
             ppo_presets,
             ppo_rollouts,
             quick: request.quick,

@@ -1,5 +1,6 @@
 //! The paper's whole pipeline for each of its targets (docs/REFERENCE.md §14.1): collect CMA-ES rollouts, train the
-//! supervised policy, train the PPO policy of each preset (`paper`, `tuned`), evaluate every policy (original
+//! supervised policy (the paper's protocol, then each supervised preset on the same data), train the PPO policy of
+//! each preset (`paper`, `tuned`), evaluate every policy (original
 //! conditions, varied blanket, varied body) beside the random floor and the CMA-ES oracle ceiling, and write
 //! `DIR/RESULTS.md` with our table beside the paper's (its CMA-ES-data and PPO columns), the budget, the wall time
 //! of every stage, the exact command, a typical rollout picture per target and the plots.
@@ -14,7 +15,9 @@
 //! has its own episode count.
 //!
 //! Layout of DIR: `RESULTS.md`, `results.json`, `summary.png`, and per target `<target>/collect.jsonl`,
-//! `model.safetensors`, `model.train.csv`, `eval-<condition>.json`, per PPO preset `ppo-<preset>.safetensors`,
+//! `model.safetensors`, `model.train.csv`, `eval-<condition>.json`, per supervised preset
+//! `model-<preset>.safetensors`, `model-<preset>.train.csv`, `eval-supervised-<preset>-<condition>.json`, per PPO
+//! preset `ppo-<preset>.safetensors`,
 //! `ppo-<preset>.train.csv`, `ppo-<preset>.ckpt.json`, `eval-ppo-<preset>-<condition>.json`, then
 //! `rollout.png` and the plots `*.png`.
 //!
@@ -26,6 +29,7 @@ pub mod events;
 pub mod figures;
 pub mod paper;
 pub mod results;
+pub mod supervised_presets;
 pub mod targets;
 
 use std::path::PathBuf;

@@ -6,6 +6,7 @@ use policy::ppo::Preset;
 use serde::Serialize;
 
 use crate::evaluate::EvalReport;
+use crate::pipeline::supervised_presets::SupervisedPreset;
 
 /// Wall time of each stage of one target, seconds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -133,6 +134,27 @@ pub struct PpoResult {
     pub eval_s: f64,
 }
 
+/// The supervised policy of one preset on one target, trained on the paper protocol's collection.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SupervisedPresetResult {
+    /// The preset.
+    pub preset: SupervisedPreset,
+    /// The model, when training succeeded.
+    pub model: Option<ModelStats>,
+    /// Why there is no model.
+    pub train_error: Option<String>,
+    /// The model in the original conditions.
+    pub original: Option<EvalStats>,
+    /// The model with a varied blanket.
+    pub vary_blanket: Option<EvalStats>,
+    /// The model with a varied body.
+    pub vary_body: Option<EvalStats>,
+    /// Training wall time, seconds.
+    pub train_s: f64,
+    /// Evaluation wall time (three conditions; a reused report counts 0), seconds.
+    pub eval_s: f64,
+}
+
 /// Everything measured for one target.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TargetResult {
@@ -152,6 +174,8 @@ pub struct TargetResult {
     pub vary_blanket: Option<EvalStats>,
     /// The model with a varied body.
     pub vary_body: Option<EvalStats>,
+    /// The supervised presets beside the paper's protocol, in the order of the budget's presets.
+    pub supervised_presets: Vec<SupervisedPresetResult>,
     /// The PPO policies, in the order of the budget's presets.
     pub ppo: Vec<PpoResult>,
     /// The random floor (original conditions).
@@ -162,6 +186,14 @@ pub struct TargetResult {
     pub picture: Option<String>,
     /// Wall times.
     pub times: StageTimes,
+}
+
+/// The result of supervised `preset` on a target, if that preset was run.
+pub fn supervised_of(
+    r: &TargetResult,
+    preset: SupervisedPreset,
+) -> Option<&SupervisedPresetResult> {
+    r.supervised_presets.iter().find(|p| p.preset == preset)
 }
 
 /// The PPO result of `preset` on a target, if that preset was run.
@@ -223,6 +255,16 @@ pub(crate) mod fixtures {
             original: ours.map(|f| stats(f, 50.0)),
             vary_blanket: ours.map(|f| stats(f, 40.0)),
             vary_body: ours.map(|f| stats(f, 45.0)),
+            supervised_presets: vec![SupervisedPresetResult {
+                preset: SupervisedPreset::AllPoses,
+                model: None,
+                train_error: None,
+                original: ours.map(|f| stats(f + 0.01, 52.0)),
+                vary_blanket: ours.map(|f| stats(f, 41.0)),
+                vary_body: ours.map(|f| stats(f, 46.0)),
+                train_s: 1.0,
+                eval_s: 1.0,
+            }],
             ppo: vec![
                 ppo(Preset::Paper, ours.map(|f| f - 0.5)),
                 ppo(Preset::Tuned, Some(0.5)),

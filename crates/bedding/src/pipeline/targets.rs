@@ -21,8 +21,10 @@ use crate::pipeline::eval::{CONDITIONS, run_eval};
 use crate::pipeline::events::PipelineEvent;
 use crate::pipeline::figures::{collection, median_episode, picture_of, write_figure};
 use crate::pipeline::results::{
-    CollectStats, EvalStats, ModelStats, PpoResult, StageTimes, TargetResult,
+    CollectStats, EvalStats, ModelStats, PpoResult, StageTimes, SupervisedPresetResult,
+    TargetResult,
 };
+use crate::pipeline::supervised_presets::SupervisedPreset;
 use crate::policy::{PpoPolicy, RandomPolicy};
 use crate::ppo_model::PpoModel;
 use crate::stop::StopToken;
@@ -197,6 +199,91 @@ pub fn run_ppo(
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Stopped;
 
+/// The statistics of a trained supervised model.
+fn model_stats_of(m: &crate::model::Model) -> ModelStats {
+    let meta = m.metadata();
+    ModelStats {
+        pairs_train: meta.data.pairs_train,
+        pairs_holdout: meta.data.pairs_holdout,
+        poses_train: meta.data.poses_train,
+        final_train_mse: meta.final_train_mse,
+        final_holdout_mse: meta.final_holdout_mse,
+    }
+}
+
+/// Trains the supervised policy of `preset` on the paper protocol's collection (`paper.data`, with `paper`'s
+/// settings changed as the preset says, docs/NETWORKS.md 4.1) into `dir/model-<preset>.safetensors` and evaluates it
+/// in the three conditions on the same seeded poses. Too few training pairs is a result (`train_error`), not an
+/// error: the paper protocol's row still stands.
+#[allow(clippy::too_many_arguments)]
+fn run_supervised_preset(
+    config: &Config,
+    target: Target,
+    preset: SupervisedPreset,
+    paper: &SupervisedJob,
+    budget: &Budget,
+    dir: &Path,
+    stop: &StopToken,
+    progress: &mut dyn FnMut(PipelineEvent),
+) -> Result<SupervisedPresetResult> {
+    let model_path = dir.join(preset.model_file());
+    progress(PipelineEvent::Training {
+        path: model_path.clone(),
+    });
+    let t0 = Instant::now();
+    let job = SupervisedJob {
+        out: model_path.clone(),
+        config: preset.train_config(&paper.config),
+        ..paper.clone()
+    };
+    let trained = train_supervised(&job, stop, |_| {});
+    let mut result = SupervisedPresetResult {
+        preset,
+        model: None,
+        train_error: None,
+        original: None,
+        vary_blanket: None,
+        vary_body: None,
+        train_s: t0.elapsed().as_secs_f64(),
+        eval_s: 0.0,
+    };
+    let model = match trained {
+        Ok(done) => done.model,
+        Err(e @ SupervisedError::TooFewPairs { .. }) => {
+            progress(PipelineEvent::NoModel {
+                error: format!("supervised {preset}: {e}"),
+            });
+            let _ = std::fs::remove_file(&model_path);
+            result.train_error = Some(e.to_string());
+            return Ok(result);
+        }
+        Err(e) => return Err(anyhow::Error::new(e).context(format!("supervised {preset}"))),
+    };
+    result.model = Some(model_stats_of(&model));
+    let mut reports = [None, None, None];
+    for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
+        let (report, seconds) = run_eval(
+            config,
+            target,
+            &model,
+            None,
+            EvalConfig {
+                episodes: budget.episodes,
+                vary_blanket,
+                vary_body,
+            },
+            dir,
+            &preset.eval_name(condition),
+            Some(&model_path),
+            progress,
+        )?;
+        result.eval_s += seconds;
+        *slot = Some(EvalStats::of(&report));
+    }
+    [result.original, result.vary_blanket, result.vary_body] = reports;
+    Ok(result)
+}
+
 /// Runs the whole pipeline for one target into `dir`; `Ok(Err(Stopped))` when the collection or a PPO training
 /// was stopped.
 pub fn run_target(
@@ -331,16 +418,7 @@ pub fn run_target(
             )
         }
     };
-    let model_stats = model.as_ref().map(|m| {
-        let meta = m.metadata();
-        ModelStats {
-            pairs_train: meta.data.pairs_train,
-            pairs_holdout: meta.data.pairs_holdout,
-            poses_train: meta.data.poses_train,
-            final_train_mse: meta.final_train_mse,
-            final_holdout_mse: meta.final_holdout_mse,
-        }
-    });
+    let model_stats = model.as_ref().map(model_stats_of);
     if model.is_some() {
         let log = log_path(&model_path);
         let csv = std::fs::read_to_string(&log)
@@ -376,6 +454,22 @@ pub fn run_target(
             times.eval_s += seconds;
             *slot = Some(report);
         }
+    }
+    let mut supervised_presets = Vec::new();
+    for &preset in &budget.supervised_presets {
+        let r = run_supervised_preset(
+            &config,
+            target,
+            preset,
+            &train_defaults,
+            budget,
+            dir,
+            stop,
+            progress,
+        )?;
+        times.train_s += r.train_s;
+        times.eval_s += r.eval_s;
+        supervised_presets.push(r);
     }
     let mut ppo = Vec::new();
     for &preset in &budget.ppo_presets {
@@ -447,6 +541,7 @@ pub fn run_target(
         original,
         vary_blanket,
         vary_body,
+        supervised_presets,
         ppo,
         random: EvalStats::of(&random),
         oracle: EvalStats::of(&oracle),

@@ -10,7 +10,7 @@ use crate::pipeline::budget::{Budget, ppo_iterations};
 use crate::pipeline::paper::{
     PAPER_COLLECT_ROLLOUTS, PAPER_EPISODES, PAPER_PPO_ROLLOUTS, paper_ppo_row, paper_row,
 };
-use crate::pipeline::results::{EvalStats, TargetResult, ppo_of};
+use crate::pipeline::results::{EvalStats, TargetResult, ppo_of, supervised_of};
 use crate::report::notes::{SHORTFALL_F1, ppo_shortfall_note, shortfall_note};
 
 /// The F1 cell of an evaluation: its mean F1 to two places, `-` without one.
@@ -116,6 +116,32 @@ pub fn results_markdown(
         "| training | {} epochs, batch 8, Adam 1e-3, pairs with reward > {}, 10 % of poses held out | 100 epochs, batch 8, Adam 1e-3, reward > 90 |",
         budget.epochs, budget.min_reward
     );
+    for &p in &budget.supervised_presets {
+        let c = p.train_config(&policy::supervised::TrainConfig {
+            epochs: budget.epochs,
+            min_reward: budget.min_reward,
+            ..policy::supervised::TrainConfig::default()
+        });
+        let _ = writeln!(
+            md,
+            "| training, supervised preset {p} (same collection) | {} epochs, batch {}, Adam {:e}, pairs with reward > {}, {:.0} % of poses held out{}{} | - |",
+            c.epochs,
+            c.batch_size,
+            c.learning_rate,
+            c.min_reward,
+            100.0 * c.holdout_fraction,
+            if c.standardise {
+                ", inputs standardised"
+            } else {
+                ""
+            },
+            if c.best_per_pose {
+                ", best action per pose"
+            } else {
+                ""
+            }
+        );
+    }
     if budget.ppo_presets.is_empty() {
         let _ = writeln!(
             md,
@@ -170,10 +196,18 @@ pub fn results_markdown(
     } else {
         " paper PPO F1 |"
     };
-    let columns = 5 + budget.ppo_presets.len() + usize::from(!budget.ppo_presets.is_empty());
+    let columns = 5
+        + budget.supervised_presets.len()
+        + budget.ppo_presets.len()
+        + usize::from(!budget.ppo_presets.is_empty());
+    let supervised_heads: String = budget
+        .supervised_presets
+        .iter()
+        .map(|p| format!(" ours supervised {p} F1 |"))
+        .collect();
     let _ = writeln!(
         md,
-        "| target | paper supervised F1 | ours supervised F1 |{ppo_paper_head}{ppo_heads} random F1 | oracle F1 |\n|{}",
+        "| target | paper supervised F1 | ours supervised F1 |{supervised_heads}{ppo_paper_head}{ppo_heads} random F1 | oracle F1 |\n|{}",
         "---|".repeat(columns)
     );
     for r in results {
@@ -183,6 +217,13 @@ pub fn results_markdown(
             paper_row(r.target).map_or("-".into(), |p| format!("{:.2}", p.0)),
             model_f1_cell(r)
         );
+        for &p in &budget.supervised_presets {
+            let _ = write!(
+                row,
+                " {} |",
+                f1_cell(&supervised_of(r, p).and_then(|x| x.original.clone()))
+            );
+        }
         if !budget.ppo_presets.is_empty() {
             let _ = write!(
                 row,
@@ -222,9 +263,14 @@ pub fn results_markdown(
     } else {
         " paper PPO reward |"
     };
+    let supervised_heads: String = budget
+        .supervised_presets
+        .iter()
+        .map(|p| format!(" ours supervised {p} reward |"))
+        .collect();
     let _ = writeln!(
         md,
-        "\n| target | paper supervised reward | ours supervised reward |{ppo_paper_head}{ppo_heads} random reward | oracle reward |\n|{}",
+        "\n| target | paper supervised reward | ours supervised reward |{supervised_heads}{ppo_paper_head}{ppo_heads} random reward | oracle reward |\n|{}",
         "---|".repeat(columns)
     );
     let paper_reward =
@@ -236,6 +282,15 @@ pub fn results_markdown(
             paper_reward(paper_row(r.target)),
             r.original.as_ref().map_or("-".into(), reward_cell)
         );
+        for &p in &budget.supervised_presets {
+            let _ = write!(
+                row,
+                " {} |",
+                supervised_of(r, p)
+                    .and_then(|x| x.original.as_ref())
+                    .map_or("-".into(), reward_cell)
+            );
+        }
         if !budget.ppo_presets.is_empty() {
             let _ = write!(row, " {} |", paper_reward(paper_ppo_row(r.target)));
             for &p in &budget.ppo_presets {
@@ -276,6 +331,20 @@ pub fn results_markdown(
             rw(&r.vary_blanket),
             rw(&r.vary_body)
         );
+        for p in &r.supervised_presets {
+            let _ = writeln!(
+                md,
+                "| {} | supervised {} | {} | {} | {} | {} | {} | {} |",
+                r.target,
+                p.preset,
+                f1_cell(&p.original),
+                f1_cell(&p.vary_blanket),
+                f1_cell(&p.vary_body),
+                rw(&p.original),
+                rw(&p.vary_blanket),
+                rw(&p.vary_body)
+            );
+        }
         for p in &r.ppo {
             let _ = writeln!(
                 md,
@@ -423,6 +492,17 @@ pub fn results_markdown(
                  [eval varied blanket]({t}/eval-vary-blanket.png), [eval varied body]({t}/eval-vary-body.png)"
             );
         }
+        for p in &r.supervised_presets {
+            let pr = p.preset;
+            if p.original.is_some() {
+                let _ = write!(
+                    md,
+                    ", [supervised {pr} original]({t}/eval-supervised-{pr}-original.png), \
+                     [supervised {pr} varied blanket]({t}/eval-supervised-{pr}-vary-blanket.png), \
+                     [supervised {pr} varied body]({t}/eval-supervised-{pr}-vary-body.png)"
+                );
+            }
+        }
         for p in &r.ppo {
             let pr = p.preset;
             if p.original.is_some() {
@@ -477,11 +557,15 @@ mod tests {
             "{md}"
         );
         for row in [
-            // F1: paper supervised, ours supervised, paper PPO, ours PPO paper and tuned, random, oracle.
-            "| target | paper supervised F1 | ours supervised F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |\n|---|---|---|---|---|---|---|---|",
-            "| upper-body | 0.96 | 0.95 | 0.96 | 0.45 | 0.50 | 0.20 | 0.98 |",
-            "| left-arm | 0.20 | - | 0.35 | - | 0.50 | 0.20 | 0.30 |",
-            "| upper-body | 91.5 (+-4.6) | 50.0 (+-1.0) | 92.9 (+-3.4) | 30.0 (+-1.0) | 30.0 (+-1.0) | -100.0 (+-1.0) | 90.0 (+-1.0) |",
+            // F1: paper supervised, ours supervised (paper protocol, all-poses preset), paper PPO, ours PPO paper
+            // and tuned, random, oracle.
+            "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |\n|---|---|---|---|---|---|---|---|---|",
+            "| upper-body | 0.96 | 0.95 | 0.96 | 0.96 | 0.45 | 0.50 | 0.20 | 0.98 |",
+            "| left-arm | 0.20 | - | - | 0.35 | - | 0.50 | 0.20 | 0.30 |",
+            "| upper-body | 91.5 (+-4.6) | 50.0 (+-1.0) | 52.0 (+-1.0) | 92.9 (+-3.4) | 30.0 (+-1.0) | 30.0 (+-1.0) | -100.0 (+-1.0) | 90.0 (+-1.0) |",
+            "| upper-body | supervised all-poses | 0.96 | 0.95 | 0.95 | 52.0 (+-1.0) | 41.0 (+-1.0) | 46.0 (+-1.0) |",
+            "| training, supervised preset all-poses (same collection) | 100 epochs, batch 8, Adam 1e-3, pairs with reward > 90, 0 % of poses held out | - |",
+            "[supervised all-poses original](upper-body/eval-supervised-all-poses-original.png)",
             "| upper-body | PPO tuned | 0.50 | 0.50 | 0.50 | 30.0 (+-1.0) | 20.0 (+-1.0) | 25.0 (+-1.0) |",
             "| PPO training rollouts per target, preset tuned | 32 (1 x 32 per iteration, 50 epochs, lr 5e-5) | 5000 (157 x 32 = 5,024 in its checkpoints, 50 epochs, lr 5e-5) |",
             "| upper-body | paper | 1 | 32 | 0 | 20.0 | 1.0 | 1.0 |",
@@ -506,7 +590,7 @@ mod tests {
         let results_no_ppo = results.clone().map(|r| TargetResult { ppo: vec![], ..r });
         let md = results_markdown(&results_no_ppo, &no_ppo, "c", &Config::default(), 1.0);
         assert!(
-            md.contains("| upper-body | 0.96 | 0.95 | 0.20 | 0.98 |"),
+            md.contains("| upper-body | 0.96 | 0.95 | 0.96 | 0.20 | 0.98 |"),
             "{md}"
         );
         assert!(

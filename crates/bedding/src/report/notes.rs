@@ -94,6 +94,15 @@ pub fn shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
         )),
         (None, None) => {}
     }
+    for p in &r.supervised_presets {
+        match &p.original {
+            Some(e) => why.push(format!(
+                "the {} preset on the same data reaches F1 {:.2}",
+                p.preset, e.mean_f1
+            )),
+            None => why.push(format!("the {} preset trained no model", p.preset)),
+        }
+    }
     if r.oracle.mean_f1 < paper_f1 - SHORTFALL_F1 {
         why.push(format!(
             "even the per-pose CMA-ES oracle reaches only F1 {:.2} here ({} episodes, at most {} rollouts each), so the simulated task itself (cloth physics, grasp, reward) is harder than in the paper's PyBullet scene: no policy trained on this data can close the gap; the physics is what would have to change",
@@ -133,6 +142,10 @@ mod tests {
             shortfall_note(&result(Target::LowerLegs, Some(0.5), 0.99), &budget).unwrap();
         assert!(
             policy_gap.contains("the gap is the supervised policy's"),
+            "{policy_gap}"
+        );
+        assert!(
+            policy_gap.contains("the all-poses preset on the same data reaches F1 0.51"),
             "{policy_gap}"
         );
         let task_gap =

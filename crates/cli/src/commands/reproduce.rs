@@ -13,6 +13,7 @@ use bedding::config::Config;
 use bedding::pipeline::budget::{Budget, BudgetRequest, parse_ppo_presets};
 use bedding::pipeline::paper::{paper_ppo_row, paper_row};
 use bedding::pipeline::results::ppo_of;
+use bedding::pipeline::supervised_presets::parse_supervised_presets;
 use bedding::pipeline::{ReproduceEnd, ReproduceJob, reproduce};
 use bedding::report::markdown::f1_cell;
 use human::Target;
@@ -50,6 +51,10 @@ pub struct ReproduceArgs {
     /// Train on rollouts whose reward is strictly above this (the paper: 90).
     #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
     pub min_reward: f32,
+    /// Supervised presets trained and evaluated per target beside the paper's protocol, on the same collection,
+    /// comma-separated: all-poses, or none (docs/NETWORKS.md 4.1).
+    #[arg(long, value_delimiter = ',', default_values = ["all-poses"])]
+    pub supervised_presets: Vec<String>,
     /// PPO presets trained and evaluated per target, comma-separated: paper, tuned, or none to skip PPO.
     #[arg(long, value_delimiter = ',', default_values = ["paper", "tuned"])]
     pub ppo_presets: Vec<String>,
@@ -68,6 +73,7 @@ pub fn budget_request(args: &ReproduceArgs) -> Result<BudgetRequest> {
         oracle_episodes: args.oracle_episodes,
         oracle_rollouts: args.oracle_rollouts,
         min_reward: args.min_reward,
+        supervised_presets: parse_supervised_presets(&args.supervised_presets)?,
         ppo_presets: parse_ppo_presets(&args.ppo_presets)?,
         ppo_rollouts: args.ppo_rollouts,
     })
@@ -103,6 +109,13 @@ pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u6
     }
     if args.min_reward != 90.0 {
         let _ = write!(c, " --min-reward {}", args.min_reward);
+    }
+    if args.supervised_presets != ["all-poses"] {
+        let _ = write!(
+            c,
+            " --supervised-presets {}",
+            args.supervised_presets.join(",")
+        );
     }
     if args.ppo_presets != ["paper", "tuned"] {
         let _ = write!(c, " --ppo-presets {}", args.ppo_presets.join(","));
@@ -226,6 +239,7 @@ mod tests {
             oracle_episodes: None,
             oracle_rollouts: None,
             min_reward: 90.0,
+            supervised_presets: vec!["all-poses".into()],
             ppo_presets: vec!["paper".into(), "tuned".into()],
             ppo_rollouts: None,
         }
@@ -237,6 +251,7 @@ mod tests {
             targets: vec!["left-arm".into(), "upper-body".into()],
             oracle_episodes: Some(4),
             min_reward: 50.0,
+            supervised_presets: vec!["none".into()],
             ppo_presets: vec!["tuned".into()],
             ppo_rollouts: Some(96),
             ..args(true)
@@ -244,7 +259,8 @@ mod tests {
         assert_eq!(
             command_line(&a, Some(Path::new("c.toml")), Some(7)),
             "bedding --config c.toml --seed 7 reproduce --targets left-arm,upper-body --quick \
-             --oracle-episodes 4 --min-reward 50 --ppo-presets tuned --ppo-rollouts 96 --out results"
+             --oracle-episodes 4 --min-reward 50 --supervised-presets none --ppo-presets tuned --ppo-rollouts 96 \
+             --out results"
         );
         assert_eq!(
             command_line(&args(false), None, None),
