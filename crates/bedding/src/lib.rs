@@ -1,11 +1,12 @@
 //! The bedding library both front ends (the `bedding` command line and the Python package) call.
 //!
-//! - [`config`]: the whole configuration tree (defaults, TOML, validation) and its hash.
+//! - [`config`]: the whole configuration tree (defaults, TOML, validation) and its hash; [`canonical`]: the form of a
+//!   configuration every fingerprint hashes.
 //! - [`dataset`]: collection files: records, and the file side (append a generation at a time, lock, resume with
 //!   torn-line repair, the one reader).
 //! - [`collect`]: the paper's per-pose CMA-ES data collection, resumable, and the merge of its shard files.
 //! - [`model`], [`ppo_model`]: the model files of the two learners, both through [`model_codec`], the one
-//!   safetensors codec.
+//!   safetensors codec; [`ensemble`]: several supervised models of one target acting as their mean.
 //! - [`observation`]: an observation typed by a user or read from a robot, parsed and checked.
 //! - [`policy`]: the [`policy::Policy`] trait (MLP, PPO, random, oracle) and the one loader of model files.
 //! - [`pose_file`]: the pose file, an observed person (joint angles and body shape) as JSON.
@@ -29,6 +30,7 @@ pub mod canonical;
 pub mod collect;
 pub mod config;
 pub mod dataset;
+pub mod ensemble;
 pub mod evaluate;
 pub mod io;
 pub mod messages;

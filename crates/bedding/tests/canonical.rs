@@ -72,7 +72,7 @@ fn a_committed_evaluation_report_is_reused_under_the_default_configuration() {
         EvalConfig::default(),
         &dir,
         "original",
-        Some(&model),
+        &[model.as_path()],
         &mut |e| {
             if let bedding::pipeline::events::PipelineEvent::Evaluating { reused: r, .. } = e {
                 reused = r;

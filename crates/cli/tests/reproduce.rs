@@ -73,7 +73,8 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
     for needle in [
         "bedding --config fast.toml reproduce --targets upper-body --collect-rollouts 48 --episodes 3 --oracle-episodes 2 --min-reward -1000 --ppo-rollouts 32 --out out",
-        "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |",
+        "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | ours supervised ensemble F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |",
+        "| upper-body | supervised ensemble |",
         "| upper-body | supervised all-poses |",
         "[supervised all-poses varied body](upper-body/eval-supervised-all-poses-vary-body.png)",
         "| upper-body | 0.96 |",
@@ -175,7 +176,7 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
                     "{name}: the same poses"
                 );
                 assert_eq!(
-                    f1_row[5 + i],
+                    f1_row[6 + i],
                     format!("{:.2}", v["mean_f1"].as_f64().unwrap())
                 );
             }
@@ -231,6 +232,23 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         std::fs::read(dir.join("all-poses.safetensors")).unwrap(),
         std::fs::read(t.join("model-all-poses.safetensors")).unwrap()
     );
+    // The ensemble: five networks, the first the all-poses one, evaluated together on the same poses.
+    assert_eq!(
+        std::fs::read(t.join("model-ensemble-0.safetensors")).unwrap(),
+        std::fs::read(t.join("model-all-poses.safetensors")).unwrap()
+    );
+    assert_ne!(
+        std::fs::read(t.join("model-ensemble-1.safetensors")).unwrap(),
+        std::fs::read(t.join("model-ensemble-0.safetensors")).unwrap()
+    );
+    let ensemble = json(&t.join("eval-supervised-ensemble-original.json"));
+    assert_eq!(ensemble["policy"], "ensemble");
+    assert_eq!(ensemble["model"].as_array().unwrap().len(), 5);
+    assert_eq!(pose_seeds(&ensemble), pose_seeds(&supervised));
+    assert_eq!(
+        f1_row[4],
+        format!("{:.2}", ensemble["mean_f1"].as_f64().unwrap())
+    );
 
     // The paper preset's model is byte for byte what `bedding train --algo ppo` writes with the same flags.
     ok(&bedding(
@@ -282,13 +300,13 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
         2,
         "{stderr}"
     );
-    // 14 reports: the model's 3, the supervised preset's 3, each PPO preset's 3, random, oracle; all but the two
+    // 17 reports: the model's 3, each supervised preset's 3, each PPO preset's 3, random, oracle; all but the two
     // above are reused.
     assert_eq!(
         stderr
             .matches("(same inputs as the report on disk, reused)")
             .count(),
-        12,
+        15,
         "{stderr}"
     );
     assert_eq!(
@@ -356,7 +374,7 @@ fn bad_targets_and_budgets_are_one_line_errors() {
         ),
         (
             vec!["reproduce", "--supervised-presets", "bogus", "--out", "o"],
-            "--supervised-presets: unknown preset \"bogus\" (all-poses or none)",
+            "--supervised-presets: unknown preset \"bogus\" (all-poses, ensemble or none)",
         ),
     ] {
         let out = bedding(&dir, &args);

@@ -32,12 +32,18 @@ pub const CONDITIONS: [(&str, bool, bool); 3] = [
 fn write_eval_json(
     path: &Path,
     report: &EvalReport,
-    model: Option<&Path>,
+    models: &[&Path],
     seconds: f64,
     inputs_fnv1a: &str,
 ) -> Result<()> {
     let mut v = serde_json::to_value(&report.summary)?;
-    v["model"] = json!(model.map(|p| p.display().to_string()));
+    let shown: Vec<String> = models.iter().map(|p| p.display().to_string()).collect();
+    // No model: null; one: its path; an ensemble: the list of its members' paths.
+    v["model"] = match shown.as_slice() {
+        [] => serde_json::Value::Null,
+        [one] => json!(one),
+        many => json!(many),
+    };
     v["episode_results"] = serde_json::to_value(&report.episodes)?;
     v["timing"] = json!({ "seconds": seconds });
     v["inputs_fnv1a"] = json!(inputs_fnv1a);
@@ -45,7 +51,7 @@ fn write_eval_json(
 }
 
 /// Fingerprint of everything an evaluation's result depends on: the bedding version, the task configuration, the
-/// target, the seed, the evaluation settings, the policy kind and its parameters (the model file's bytes, or the
+/// target, the seed, the evaluation settings, the policy kind and its parameters (the model files' bytes, or the
 /// oracle's CMA-ES budget).
 fn eval_inputs_fnv1a(
     config: &Config,
@@ -53,13 +59,21 @@ fn eval_inputs_fnv1a(
     policy: &dyn Policy,
     oracle: Option<&CollectConfig>,
     eval: &EvalConfig,
-    model_path: Option<&Path>,
+    models: &[&Path],
 ) -> Result<String> {
-    let model_fnv1a = match model_path {
-        Some(p) => Some(fnv1a_hex(
-            &std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
-        )),
-        None => None,
+    let hashes = models
+        .iter()
+        .map(|p| {
+            std::fs::read(p)
+                .map(|bytes| fnv1a_hex(&bytes))
+                .with_context(|| format!("cannot read {}", p.display()))
+        })
+        .collect::<Result<Vec<String>>>()?;
+    // As before ensembles existed: null without a model, one model's hash as a string.
+    let model_fnv1a = match hashes.as_slice() {
+        [] => serde_json::Value::Null,
+        [one] => json!(one),
+        many => json!(many),
     };
     let oracle = oracle.map(serde_json::to_value).transpose()?;
     let inputs = json!({
@@ -97,11 +111,11 @@ pub fn run_eval(
     eval: EvalConfig,
     dir: &Path,
     name: &str,
-    model_path: Option<&Path>,
+    models: &[&Path],
     progress: &mut dyn FnMut(PipelineEvent),
 ) -> Result<(EvalReport, f64)> {
     let path = dir.join(format!("eval-{name}.json"));
-    let inputs = eval_inputs_fnv1a(config, target, policy, oracle, &eval, model_path)?;
+    let inputs = eval_inputs_fnv1a(config, target, policy, oracle, &eval, models)?;
     let reused = reusable_eval(&path, &inputs);
     progress(PipelineEvent::Evaluating {
         policy: policy.name().to_string(),
@@ -116,7 +130,7 @@ pub fn run_eval(
             let report = evaluate(&config.task(), target, policy, &eval, config.seed, &|_| {})
                 .with_context(|| format!("{target}: eval {name}"))?;
             let seconds = t0.elapsed().as_secs_f64();
-            write_eval_json(&path, &report, model_path, seconds, &inputs)?;
+            write_eval_json(&path, &report, models, seconds, &inputs)?;
             (report, seconds)
         }
     };

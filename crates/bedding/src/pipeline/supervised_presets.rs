@@ -18,32 +18,53 @@ pub enum SupervisedPreset {
     /// Every pose of the collection trains the network: the paper's protocol holds one pose in ten out only to
     /// draw a validation curve, a tenth of the data that no choice is made from (docs/NETWORKS.md 4.1).
     AllPoses,
+    /// [`ENSEMBLE_MEMBERS`] networks trained as `all-poses` with the training seeds s, s + 1, ..., acting as the
+    /// mean of their actions ([`crate::ensemble`]): the training seed alone moves one network's F1 by several
+    /// hundredths at these data sizes.
+    Ensemble,
 }
+
+/// Networks in the `ensemble` preset.
+pub const ENSEMBLE_MEMBERS: u64 = 5;
 
 impl SupervisedPreset {
     /// Every preset, in the order a run trains them.
-    pub const ALL: [SupervisedPreset; 1] = [SupervisedPreset::AllPoses];
+    pub const ALL: [SupervisedPreset; 2] = [SupervisedPreset::AllPoses, SupervisedPreset::Ensemble];
 
     /// The name on the command line and in the files.
     pub fn name(self) -> &'static str {
         match self {
             SupervisedPreset::AllPoses => "all-poses",
+            SupervisedPreset::Ensemble => "ensemble",
         }
     }
 
     /// The training settings of this preset, from the paper protocol's `paper`.
     pub fn train_config(self, paper: &TrainConfig) -> TrainConfig {
         match self {
-            SupervisedPreset::AllPoses => TrainConfig {
+            SupervisedPreset::AllPoses | SupervisedPreset::Ensemble => TrainConfig {
                 holdout_fraction: 0.0,
                 ..paper.clone()
             },
         }
     }
 
-    /// The model file of this preset in a target's directory.
-    pub fn model_file(self) -> String {
-        format!("model-{}.safetensors", self.name())
+    /// The training seeds of the preset's networks for the run's seed `seed`, one per network.
+    pub fn training_seeds(self, seed: u64) -> Vec<u64> {
+        match self {
+            SupervisedPreset::AllPoses => vec![seed],
+            SupervisedPreset::Ensemble => (0..ENSEMBLE_MEMBERS)
+                .map(|k| seed.wrapping_add(k))
+                .collect(),
+        }
+    }
+
+    /// The model file of network `k` of this preset in a target's directory.
+    pub fn model_file(self, k: usize) -> String {
+        match self {
+            SupervisedPreset::AllPoses => format!("model-{}.safetensors", self.name()),
+            SupervisedPreset::Ensemble => format!("model-{}-{k}.safetensors", self.name()),
+        }
     }
 
     /// The name of this preset's evaluation in `condition` (`eval-<name>.json`).
@@ -121,8 +142,23 @@ mod tests {
     #[test]
     fn a_presets_files_do_not_collide_with_the_paper_protocols() {
         let p = SupervisedPreset::AllPoses;
-        assert_eq!(p.model_file(), "model-all-poses.safetensors");
+        assert_eq!(p.model_file(0), "model-all-poses.safetensors");
         assert_eq!(p.eval_name("original"), "supervised-all-poses-original");
+        let e = SupervisedPreset::Ensemble;
+        assert_eq!(e.model_file(4), "model-ensemble-4.safetensors");
+        assert_eq!(e.eval_name("vary-body"), "supervised-ensemble-vary-body");
+    }
+
+    #[test]
+    fn the_ensemble_trains_five_all_poses_networks_on_consecutive_seeds() {
+        let e = SupervisedPreset::Ensemble;
+        assert_eq!(e.training_seeds(7), [7, 8, 9, 10, 11]);
+        assert_eq!(SupervisedPreset::AllPoses.training_seeds(7), [7]);
+        let paper = TrainConfig::default();
+        assert_eq!(
+            e.train_config(&paper),
+            SupervisedPreset::AllPoses.train_config(&paper)
+        );
     }
 
     #[test]
@@ -141,6 +177,7 @@ mod tests {
             (&["all-poses", "all-poses"][..], "all-poses is given twice"),
             (&["none", "all-poses"][..], "none cannot be combined"),
             (&[][..], "give a preset or none"),
+            (&["bogus"][..], "(all-poses, ensemble or none)"),
         ] {
             let e = parse_supervised_presets(&names(bad))
                 .unwrap_err()

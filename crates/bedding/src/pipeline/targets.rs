@@ -4,7 +4,7 @@
 //! equal what `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and a stopped stage
 //! resumes from its file or checkpoint.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -15,6 +15,7 @@ use viz::plot::figures::{best_per_pose, collect_figure, parse_csv, training_figu
 
 use crate::collect::{CollectEnd, CollectJob, CollectProgress, Limit, Shard, collect_to_file};
 use crate::config::Config;
+use crate::ensemble::Ensemble;
 use crate::evaluate::{EvalConfig, EvalReport, oracle};
 use crate::pipeline::budget::{Budget, ppo_iterations};
 use crate::pipeline::eval::{CONDITIONS, run_eval};
@@ -185,7 +186,7 @@ pub fn run_ppo(
             },
             dir,
             &format!("ppo-{preset}-{condition}"),
-            Some(&model_path),
+            &[&model_path],
             progress,
         )?;
         result.eval_s += seconds;
@@ -212,9 +213,10 @@ fn model_stats_of(m: &crate::model::Model) -> ModelStats {
 }
 
 /// Trains the supervised policy of `preset` on the paper protocol's collection (`paper.data`, with `paper`'s
-/// settings changed as the preset says, docs/NETWORKS.md 4.1) into `dir/model-<preset>.safetensors` and evaluates it
-/// in the three conditions on the same seeded poses. Too few training pairs is a result (`train_error`), not an
-/// error: the paper protocol's row still stands.
+/// settings changed as the preset says, docs/NETWORKS.md 4.1): one network per training seed into
+/// `dir/<preset's model file>`, and evaluates it (a single network, or the ensemble of several) in the three
+/// conditions on the same seeded poses. Too few training pairs is a result (`train_error`), not an error: the paper
+/// protocol's row still stands.
 #[allow(clippy::too_many_arguments)]
 fn run_supervised_preset(
     config: &Config,
@@ -226,17 +228,7 @@ fn run_supervised_preset(
     stop: &StopToken,
     progress: &mut dyn FnMut(PipelineEvent),
 ) -> Result<SupervisedPresetResult> {
-    let model_path = dir.join(preset.model_file());
-    progress(PipelineEvent::Training {
-        path: model_path.clone(),
-    });
     let t0 = Instant::now();
-    let job = SupervisedJob {
-        out: model_path.clone(),
-        config: preset.train_config(&paper.config),
-        ..paper.clone()
-    };
-    let trained = train_supervised(&job, stop, |_| {});
     let mut result = SupervisedPresetResult {
         preset,
         model: None,
@@ -244,28 +236,51 @@ fn run_supervised_preset(
         original: None,
         vary_blanket: None,
         vary_body: None,
-        train_s: t0.elapsed().as_secs_f64(),
+        train_s: 0.0,
         eval_s: 0.0,
     };
-    let model = match trained {
-        Ok(done) => done.model,
-        Err(e @ SupervisedError::TooFewPairs { .. }) => {
-            progress(PipelineEvent::NoModel {
-                error: format!("supervised {preset}: {e}"),
-            });
-            let _ = std::fs::remove_file(&model_path);
-            result.train_error = Some(e.to_string());
-            return Ok(result);
+    let mut members = Vec::new();
+    let mut paths = Vec::new();
+    for (k, seed) in preset.training_seeds(paper.seed).into_iter().enumerate() {
+        let model_path = dir.join(preset.model_file(k));
+        progress(PipelineEvent::Training {
+            path: model_path.clone(),
+        });
+        let job = SupervisedJob {
+            out: model_path.clone(),
+            config: preset.train_config(&paper.config),
+            seed,
+            ..paper.clone()
+        };
+        match train_supervised(&job, stop, |_| {}) {
+            Ok(done) => members.push(done.model),
+            Err(e @ SupervisedError::TooFewPairs { .. }) => {
+                progress(PipelineEvent::NoModel {
+                    error: format!("supervised {preset}: {e}"),
+                });
+                let _ = std::fs::remove_file(&model_path);
+                result.train_error = Some(e.to_string());
+                result.train_s = t0.elapsed().as_secs_f64();
+                return Ok(result);
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context(format!("supervised {preset}"))),
         }
-        Err(e) => return Err(anyhow::Error::new(e).context(format!("supervised {preset}"))),
+        paths.push(model_path);
+    }
+    result.train_s = t0.elapsed().as_secs_f64();
+    result.model = members.first().map(model_stats_of);
+    let policy: Box<dyn crate::policy::Policy> = if members.len() == 1 {
+        Box::new(members.remove(0))
+    } else {
+        Box::new(Ensemble::new(members)?)
     };
-    result.model = Some(model_stats_of(&model));
+    let models: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
     let mut reports = [None, None, None];
     for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
         let (report, seconds) = run_eval(
             config,
             target,
-            &model,
+            policy.as_ref(),
             None,
             EvalConfig {
                 episodes: budget.episodes,
@@ -274,7 +289,7 @@ fn run_supervised_preset(
             },
             dir,
             &preset.eval_name(condition),
-            Some(&model_path),
+            &models,
             progress,
         )?;
         result.eval_s += seconds;
@@ -448,7 +463,7 @@ pub fn run_target(
                 eval(blanket, body),
                 dir,
                 name,
-                Some(&model_path),
+                &[&model_path],
                 progress,
             )?;
             times.eval_s += seconds;
@@ -491,7 +506,7 @@ pub fn run_target(
         eval(false, false),
         dir,
         "random",
-        None,
+        &[],
         progress,
     )?;
     times.random_s = seconds;
@@ -508,7 +523,7 @@ pub fn run_target(
         },
         dir,
         "oracle",
-        None,
+        &[],
         progress,
     )?;
     times.oracle_s = seconds;

@@ -124,7 +124,7 @@ pub fn results_markdown(
         });
         let _ = writeln!(
             md,
-            "| training, supervised preset {p} (same collection) | {} epochs, batch {}, Adam {:e}, pairs with reward > {}, {:.0} % of poses held out{}{} | - |",
+            "| training, supervised preset {p} (same collection) | {} epochs, batch {}, Adam {:e}, pairs with reward > {}, {:.0} % of poses held out{}{}{} | - |",
             c.epochs,
             c.batch_size,
             c.learning_rate,
@@ -139,6 +139,13 @@ pub fn results_markdown(
                 ", best action per pose"
             } else {
                 ""
+            },
+            match p.training_seeds(0).len() {
+                1 => String::new(),
+                n => format!(
+                    ", the mean action of {n} networks (training seeds s to s + {})",
+                    n - 1
+                ),
             }
         );
     }
@@ -559,10 +566,11 @@ mod tests {
         for row in [
             // F1: paper supervised, ours supervised (paper protocol, all-poses preset), paper PPO, ours PPO paper
             // and tuned, random, oracle.
-            "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |\n|---|---|---|---|---|---|---|---|---|",
-            "| upper-body | 0.96 | 0.95 | 0.96 | 0.96 | 0.45 | 0.50 | 0.20 | 0.98 |",
-            "| left-arm | 0.20 | - | - | 0.35 | - | 0.50 | 0.20 | 0.30 |",
-            "| upper-body | 91.5 (+-4.6) | 50.0 (+-1.0) | 52.0 (+-1.0) | 92.9 (+-3.4) | 30.0 (+-1.0) | 30.0 (+-1.0) | -100.0 (+-1.0) | 90.0 (+-1.0) |",
+            "| target | paper supervised F1 | ours supervised F1 | ours supervised all-poses F1 | ours supervised ensemble F1 | paper PPO F1 | ours PPO paper F1 | ours PPO tuned F1 | random F1 | oracle F1 |\n|---|---|---|---|---|---|---|---|---|---|",
+            "| upper-body | 0.96 | 0.95 | 0.96 | - | 0.96 | 0.45 | 0.50 | 0.20 | 0.98 |",
+            "| left-arm | 0.20 | - | - | - | 0.35 | - | 0.50 | 0.20 | 0.30 |",
+            "| upper-body | 91.5 (+-4.6) | 50.0 (+-1.0) | 52.0 (+-1.0) | - | 92.9 (+-3.4) | 30.0 (+-1.0) | 30.0 (+-1.0) | -100.0 (+-1.0) | 90.0 (+-1.0) |",
+            "| training, supervised preset ensemble (same collection) | 100 epochs, batch 8, Adam 1e-3, pairs with reward > 90, 0 % of poses held out, the mean action of 5 networks (training seeds s to s + 4) | - |",
             "| upper-body | supervised all-poses | 0.96 | 0.95 | 0.95 | 52.0 (+-1.0) | 41.0 (+-1.0) | 46.0 (+-1.0) |",
             "| training, supervised preset all-poses (same collection) | 100 epochs, batch 8, Adam 1e-3, pairs with reward > 90, 0 % of poses held out | - |",
             "[supervised all-poses original](upper-body/eval-supervised-all-poses-original.png)",
@@ -590,7 +598,7 @@ mod tests {
         let results_no_ppo = results.clone().map(|r| TargetResult { ppo: vec![], ..r });
         let md = results_markdown(&results_no_ppo, &no_ppo, "c", &Config::default(), 1.0);
         assert!(
-            md.contains("| upper-body | 0.96 | 0.95 | 0.96 | 0.20 | 0.98 |"),
+            md.contains("| upper-body | 0.96 | 0.95 | 0.96 | - | 0.20 | 0.98 |"),
             "{md}"
         );
         assert!(

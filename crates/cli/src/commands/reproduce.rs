@@ -52,8 +52,8 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
     pub min_reward: f32,
     /// Supervised presets trained and evaluated per target beside the paper's protocol, on the same collection,
-    /// comma-separated: all-poses, or none (docs/NETWORKS.md 4.1).
-    #[arg(long, value_delimiter = ',', default_values = ["all-poses"])]
+    /// comma-separated: all-poses, ensemble, or none (docs/NETWORKS.md 4.1).
+    #[arg(long, value_delimiter = ',', default_values = ["all-poses", "ensemble"])]
     pub supervised_presets: Vec<String>,
     /// PPO presets trained and evaluated per target, comma-separated: paper, tuned, or none to skip PPO.
     #[arg(long, value_delimiter = ',', default_values = ["paper", "tuned"])]
@@ -110,7 +110,7 @@ pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u6
     if args.min_reward != 90.0 {
         let _ = write!(c, " --min-reward {}", args.min_reward);
     }
-    if args.supervised_presets != ["all-poses"] {
+    if args.supervised_presets != ["all-poses", "ensemble"] {
         let _ = write!(
             c,
             " --supervised-presets {}",
@@ -239,7 +239,7 @@ mod tests {
             oracle_episodes: None,
             oracle_rollouts: None,
             min_reward: 90.0,
-            supervised_presets: vec!["all-poses".into()],
+            supervised_presets: vec!["all-poses".into(), "ensemble".into()],
             ppo_presets: vec!["paper".into(), "tuned".into()],
             ppo_rollouts: None,
         }

@@ -1,0 +1,83 @@
+//! An ensemble of supervised models of one target, trained on the same data with different seeds: its action is
+//! the mean of the members' actions (docs/NETWORKS.md 4.1). A single network's F1 moves by several hundredths with
+//! its training seed at the collections' few dozen poses; the mean of several cancels part of that variance.
+
+use human::Target;
+use task::{Action, Observation};
+
+use crate::model::{Model, ModelError};
+use crate::policy::{Policy, PolicyError};
+
+/// Why members cannot form an ensemble.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum EnsembleError {
+    /// No member.
+    #[error("an ensemble needs at least one model")]
+    Empty,
+    /// Members trained for different targets.
+    #[error("ensemble members are for {first} and {other}: all must be for one target")]
+    MixedTargets {
+        /// The first member's target.
+        first: Target,
+        /// The first member trained for another target.
+        other: Target,
+    },
+}
+
+/// Several supervised models of one target, acting as their mean.
+#[derive(Clone, Debug)]
+pub struct Ensemble {
+    members: Vec<Model>,
+}
+
+impl Ensemble {
+    /// The ensemble of `members`, all of one target.
+    pub fn new(members: Vec<Model>) -> Result<Ensemble, EnsembleError> {
+        let first = members
+            .first()
+            .ok_or(EnsembleError::Empty)?
+            .metadata()
+            .target;
+        if let Some(m) = members.iter().find(|m| m.metadata().target != first) {
+            return Err(EnsembleError::MixedTargets {
+                first,
+                other: m.metadata().target,
+            });
+        }
+        Ok(Ensemble { members })
+    }
+
+    /// The members, in order.
+    pub fn members(&self) -> &[Model] {
+        &self.members
+    }
+
+    /// The mean of the members' actions, component by component, summed in member order (so the same members in
+    /// the same order give the same bits). Each member's action is in [-1, 1], so the mean is too.
+    pub fn act(&self, observation: &Observation) -> Result<Action, ModelError> {
+        let mut sum = [0.0f32; 4];
+        for m in &self.members {
+            for (s, a) in sum.iter_mut().zip(m.act(observation)?.unit()) {
+                *s += a;
+            }
+        }
+        let k = self.members.len() as f32;
+        Action::new(sum.map(|s| s / k)).map_err(|e| {
+            ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
+                "ensemble mean: {e}"
+            )))
+        })
+    }
+}
+
+impl Policy for Ensemble {
+    fn name(&self) -> &'static str {
+        "ensemble"
+    }
+    fn target(&self) -> Option<Target> {
+        self.members.first().map(|m| m.metadata().target)
+    }
+    fn act(&self, observation: &Observation, _seed: u64) -> Result<Action, PolicyError> {
+        Ensemble::act(self, observation).map_err(|e| PolicyError(e.to_string()))
+    }
+}
