@@ -86,7 +86,12 @@ impl Config {
 
     /// The defaults as pretty TOML.
     pub fn default_toml() -> String {
-        toml::to_string_pretty(&Config::default()).expect("the default config serialises")
+        Config::default().to_toml()
+    }
+
+    /// This configuration as pretty TOML: a file that, passed as `--config`, gives this configuration back.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a configuration serialises")
     }
 
     /// The task part of the configuration.
@@ -111,9 +116,11 @@ impl Config {
     }
 }
 
-/// FNV-1a 64 (16 hex digits) of the compact JSON of a configuration tree.
+/// FNV-1a 64 (16 hex digits) of the compact JSON of a configuration tree's canonical form
+/// ([`crate::canonical`]: later keys at their defaults left out).
 pub fn config_hash(config_json: &serde_json::Value) -> String {
-    let text = serde_json::to_string(config_json).expect("a JSON tree serialises");
+    let canonical = crate::canonical::canonical(config_json, &Config::default().to_json());
+    let text = serde_json::to_string(&canonical).expect("a JSON tree serialises");
     crate::dataset::fnv1a_hex(text.as_bytes())
 }
 
@@ -145,6 +152,17 @@ mod tests {
     fn default_toml_round_trips() {
         let parsed: Config = toml::from_str(&Config::default_toml()).unwrap();
         assert_eq!(parsed, Config::default());
+    }
+
+    #[test]
+    fn a_changed_config_round_trips_through_its_toml() {
+        let mut config = Config {
+            seed: 7,
+            ..Config::default()
+        };
+        config.cloth.self_collision = true;
+        let parsed: Config = toml::from_str(&config.to_toml()).unwrap();
+        assert_eq!(parsed, config);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! equal what `bedding collect`, `bedding train` and `bedding train --algo ppo` write, and a stopped stage
 //! resumes from its file or checkpoint.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -15,14 +15,17 @@ use viz::plot::figures::{best_per_pose, collect_figure, parse_csv, training_figu
 
 use crate::collect::{CollectEnd, CollectJob, CollectProgress, Limit, Shard, collect_to_file};
 use crate::config::Config;
+use crate::ensemble::Ensemble;
 use crate::evaluate::{EvalConfig, EvalReport, oracle};
 use crate::pipeline::budget::{Budget, ppo_iterations};
 use crate::pipeline::eval::{CONDITIONS, run_eval};
 use crate::pipeline::events::PipelineEvent;
 use crate::pipeline::figures::{collection, median_episode, picture_of, write_figure};
 use crate::pipeline::results::{
-    CollectStats, EvalStats, ModelStats, PpoResult, StageTimes, TargetResult,
+    CollectStats, EvalStats, ModelStats, PpoResult, StageTimes, SupervisedPresetResult,
+    TargetResult,
 };
+use crate::pipeline::supervised_presets::SupervisedPreset;
 use crate::policy::{PpoPolicy, RandomPolicy};
 use crate::ppo_model::PpoModel;
 use crate::stop::StopToken;
@@ -183,7 +186,7 @@ pub fn run_ppo(
             },
             dir,
             &format!("ppo-{preset}-{condition}"),
-            Some(&model_path),
+            &[&model_path],
             progress,
         )?;
         result.eval_s += seconds;
@@ -196,6 +199,105 @@ pub fn run_ppo(
 /// A stage stopped by the stop token; its file or checkpoint resumes it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Stopped;
+
+/// The statistics of a trained supervised model.
+fn model_stats_of(m: &crate::model::Model) -> ModelStats {
+    let meta = m.metadata();
+    ModelStats {
+        pairs_train: meta.data.pairs_train,
+        pairs_holdout: meta.data.pairs_holdout,
+        poses_train: meta.data.poses_train,
+        final_train_mse: meta.final_train_mse,
+        final_holdout_mse: meta.final_holdout_mse,
+    }
+}
+
+/// Trains the supervised policy of `preset` on the paper protocol's collection (`paper.data`, with `paper`'s
+/// settings changed as the preset says, docs/NETWORKS.md 4.1): one network per training seed into
+/// `dir/<preset's model file>`, and evaluates it (a single network, or the ensemble of several) in the three
+/// conditions on the same seeded poses. Too few training pairs is a result (`train_error`), not an error: the paper
+/// protocol's row still stands.
+#[allow(clippy::too_many_arguments)]
+fn run_supervised_preset(
+    config: &Config,
+    target: Target,
+    preset: SupervisedPreset,
+    paper: &SupervisedJob,
+    budget: &Budget,
+    dir: &Path,
+    stop: &StopToken,
+    progress: &mut dyn FnMut(PipelineEvent),
+) -> Result<SupervisedPresetResult> {
+    let t0 = Instant::now();
+    let mut result = SupervisedPresetResult {
+        preset,
+        model: None,
+        train_error: None,
+        original: None,
+        vary_blanket: None,
+        vary_body: None,
+        train_s: 0.0,
+        eval_s: 0.0,
+    };
+    let mut members = Vec::new();
+    let mut paths = Vec::new();
+    for (k, seed) in preset.training_seeds(paper.seed).into_iter().enumerate() {
+        let model_path = dir.join(preset.model_file(k));
+        progress(PipelineEvent::Training {
+            path: model_path.clone(),
+        });
+        let job = SupervisedJob {
+            out: model_path.clone(),
+            config: preset.train_config(&paper.config),
+            seed,
+            ..paper.clone()
+        };
+        match train_supervised(&job, stop, |_| {}) {
+            Ok(done) => members.push(done.model),
+            Err(e @ SupervisedError::TooFewPairs { .. }) => {
+                progress(PipelineEvent::NoModel {
+                    error: format!("supervised {preset}: {e}"),
+                });
+                let _ = std::fs::remove_file(&model_path);
+                result.train_error = Some(e.to_string());
+                result.train_s = t0.elapsed().as_secs_f64();
+                return Ok(result);
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context(format!("supervised {preset}"))),
+        }
+        paths.push(model_path);
+    }
+    result.train_s = t0.elapsed().as_secs_f64();
+    result.model = members.first().map(model_stats_of);
+    let policy: Box<dyn crate::policy::Policy> = if members.len() == 1 {
+        Box::new(members.remove(0))
+    } else {
+        Box::new(Ensemble::new(members)?)
+    };
+    let models: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    let mut reports = [None, None, None];
+    for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
+        let (report, seconds) = run_eval(
+            config,
+            target,
+            policy.as_ref(),
+            None,
+            EvalConfig {
+                episodes: budget.episodes,
+                vary_blanket,
+                vary_body,
+            },
+            dir,
+            &preset.eval_name(condition),
+            &models,
+            progress,
+        )?;
+        result.eval_s += seconds;
+        *slot = Some(EvalStats::of(&report));
+    }
+    [result.original, result.vary_blanket, result.vary_body] = reports;
+    Ok(result)
+}
 
 /// Runs the whole pipeline for one target into `dir`; `Ok(Err(Stopped))` when the collection or a PPO training
 /// was stopped.
@@ -331,16 +433,7 @@ pub fn run_target(
             )
         }
     };
-    let model_stats = model.as_ref().map(|m| {
-        let meta = m.metadata();
-        ModelStats {
-            pairs_train: meta.data.pairs_train,
-            pairs_holdout: meta.data.pairs_holdout,
-            poses_train: meta.data.poses_train,
-            final_train_mse: meta.final_train_mse,
-            final_holdout_mse: meta.final_holdout_mse,
-        }
-    });
+    let model_stats = model.as_ref().map(model_stats_of);
     if model.is_some() {
         let log = log_path(&model_path);
         let csv = std::fs::read_to_string(&log)
@@ -370,12 +463,28 @@ pub fn run_target(
                 eval(blanket, body),
                 dir,
                 name,
-                Some(&model_path),
+                &[&model_path],
                 progress,
             )?;
             times.eval_s += seconds;
             *slot = Some(report);
         }
+    }
+    let mut supervised_presets = Vec::new();
+    for &preset in &budget.supervised_presets {
+        let r = run_supervised_preset(
+            &config,
+            target,
+            preset,
+            &train_defaults,
+            budget,
+            dir,
+            stop,
+            progress,
+        )?;
+        times.train_s += r.train_s;
+        times.eval_s += r.eval_s;
+        supervised_presets.push(r);
     }
     let mut ppo = Vec::new();
     for &preset in &budget.ppo_presets {
@@ -399,7 +508,7 @@ pub fn run_target(
         eval(false, false),
         dir,
         "random",
-        None,
+        &[],
         progress,
     )?;
     times.random_s = seconds;
@@ -416,7 +525,7 @@ pub fn run_target(
         },
         dir,
         "oracle",
-        None,
+        &[],
         progress,
     )?;
     times.oracle_s = seconds;
@@ -449,6 +558,7 @@ pub fn run_target(
         original,
         vary_blanket,
         vary_body,
+        supervised_presets,
         ppo,
         random: EvalStats::of(&random),
         oracle: EvalStats::of(&oracle),
