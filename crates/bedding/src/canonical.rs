@@ -12,13 +12,15 @@ use serde_json::Value;
 
 /// Keys added after the first collection files, reports and checkpoints were written, as (section, key). Their
 /// defaults are taken from [`crate::config::Config::default`], never restated here.
-pub const LATER_KEYS: [(&str, &str); 5] = [
+pub const LATER_KEYS: [(&str, &str); 6] = [
     // The fidelity settings (docs/PHYSICS.md "The grasp", "Self-collision").
     ("rollout", "grasp"),
     ("rollout", "pinch_radius_m"),
     ("cloth", "self_collision"),
     ("cloth", "self_thickness_m"),
     ("cloth", "self_friction"),
+    // The opt-in action spaces (docs/ACTIONS.md).
+    ("rollout", "action_space"),
 ];
 
 /// `json` (a configuration tree: the whole [`crate::config::Config`] or its task part, with sections at the top

@@ -3,7 +3,7 @@
 //! its training seed at the collections' few dozen poses; the mean of several cancels part of that variance.
 
 use human::Target;
-use task::{Action, Observation};
+use task::{Action, ActionSpace, Observation};
 
 use crate::model::{Model, ModelError};
 use crate::policy::{Policy, PolicyError};
@@ -21,6 +21,14 @@ pub enum EnsembleError {
         first: Target,
         /// The first member trained for another target.
         other: Target,
+    },
+    /// Members acting in different action spaces (docs/ACTIONS.md).
+    #[error("ensemble members act in action spaces {first} and {other}: all must act in one")]
+    MixedSpaces {
+        /// The first member's space.
+        first: ActionSpace,
+        /// The first member's space that differs.
+        other: ActionSpace,
     },
 }
 
@@ -44,6 +52,13 @@ impl Ensemble {
                 other: m.metadata().target,
             });
         }
+        let space = members[0].metadata().action_space;
+        if let Some(m) = members.iter().find(|m| m.metadata().action_space != space) {
+            return Err(EnsembleError::MixedSpaces {
+                first: space,
+                other: m.metadata().action_space,
+            });
+        }
         Ok(Ensemble { members })
     }
 
@@ -55,14 +70,17 @@ impl Ensemble {
     /// The mean of the members' actions, component by component, summed in member order (so the same members in
     /// the same order give the same bits). Each member's action is in [-1, 1], so the mean is too.
     pub fn act(&self, observation: &Observation) -> Result<Action, ModelError> {
-        let mut sum = [0.0f32; 4];
+        // Every member acts in the first's space (checked by `new`).
+        let space = self.members[0].metadata().action_space;
+        let mut sum = vec![0.0f32; space.dim()];
         for m in &self.members {
             for (s, a) in sum.iter_mut().zip(m.act(observation)?.unit()) {
                 *s += a;
             }
         }
         let k = self.members.len() as f32;
-        Action::new(sum.map(|s| s / k)).map_err(|e| {
+        let mean: Vec<f32> = sum.iter().map(|s| s / k).collect();
+        Action::in_space(space, &mean).map_err(|e| {
             ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
                 "ensemble mean: {e}"
             )))

@@ -8,6 +8,7 @@ use bedding::collect::{CollectConfig, Limit, PoseRun};
 use bedding::dataset::{
     COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord, read_complete,
 };
+use bedding::ensemble::{Ensemble, EnsembleError};
 use bedding::model::{DataProvenance, Model, ModelMetadata};
 use bedding::policy::{LoadError, LoadOptions, Policy, RandomPolicy, load_policy};
 use bedding::stop::StopToken;
@@ -279,5 +280,23 @@ fn the_searches_start_from_the_configured_pull() {
     assert_eq!(
         c.start_mean(ActionSpace::TwoPulls),
         [0.25, 0.5, -0.75, -0.25, 0.25, 0.5, -0.75, -0.25]
+    );
+}
+
+#[test]
+fn an_ensemble_acts_in_its_members_space_and_refuses_mixed_spaces() {
+    let via = Ensemble::new(vec![
+        model(ActionSpace::ViaPoint),
+        model(ActionSpace::ViaPoint),
+    ])
+    .unwrap();
+    let a = via.act(&observation()).unwrap();
+    assert_eq!((a.space(), a.unit().len()), (ActionSpace::ViaPoint, 6));
+    assert_eq!(
+        Ensemble::new(vec![model(ActionSpace::Pull), model(ActionSpace::TwoPulls)]).unwrap_err(),
+        EnsembleError::MixedSpaces {
+            first: ActionSpace::Pull,
+            other: ActionSpace::TwoPulls
+        }
     );
 }

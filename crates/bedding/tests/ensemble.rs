@@ -14,6 +14,7 @@ fn model(target: Target, seed: u64) -> Model {
     let mlp = Mlp::glorot(
         &mut ChaCha8Rng::seed_from_u64(seed),
         InputNormalisation::None,
+        4,
     )
     .unwrap();
     let provenance = DataProvenance {
@@ -58,16 +59,17 @@ fn an_ensemble_of_one_network_twice_acts_as_that_network() {
 #[test]
 fn an_ensemble_acts_as_the_mean_of_its_members() {
     let members: Vec<Model> = (1..=3).map(|s| model(Target::UpperBody, s)).collect();
-    let actions: Vec<[f32; 4]> = members
+    let actions: Vec<Vec<f32>> = members
         .iter()
-        .map(|m| m.act(&observation()).unwrap().unit())
+        .map(|m| m.act(&observation()).unwrap().unit().to_vec())
         .collect();
     assert_ne!(actions[0], actions[1], "the members must differ");
     let mean = Ensemble::new(members)
         .unwrap()
         .act(&observation())
         .unwrap()
-        .unit();
+        .unit()
+        .to_vec();
     for k in 0..4 {
         // Summed in member order, then divided: the same operations as the ensemble.
         let expected = (actions[0][k] + actions[1][k] + actions[2][k]) / 3.0;
