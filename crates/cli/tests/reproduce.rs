@@ -344,6 +344,61 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     assert_eq!(eval_after["mean_f1"], eval_before["mean_f1"]);
 }
 
+/// `--seeds 2`: the second seed's whole run goes to OUT/seed-2, and OUT/RESULTS.md and results.json end with the
+/// spread, whose cells are the two runs' own numbers.
+#[test]
+fn two_seeds_write_a_run_each_and_their_spread() {
+    let dir = temp_dir("seeds");
+    let args = [
+        "reproduce",
+        "--targets",
+        "upper-body",
+        "--collect-rollouts",
+        "48",
+        "--episodes",
+        "3",
+        "--oracle-episodes",
+        "2",
+        "--min-reward",
+        "-1000",
+        "--supervised-presets",
+        "none",
+        "--ppo-presets",
+        "none",
+        "--seeds",
+        "2",
+        "--out",
+        "out",
+    ];
+    ok(&bedding(&dir, &args));
+    let out = dir.join("out");
+    let f1 = |p: &Path| json(p)["mean_f1"].as_f64().unwrap();
+    let (first, second) = (
+        f1(&out.join("upper-body/eval-original.json")),
+        f1(&out.join("seed-2/upper-body/eval-original.json")),
+    );
+    let seed2 = json(&out.join("seed-2/upper-body/eval-original.json"));
+    assert_eq!(seed2["seed"], 2);
+    assert_ne!(
+        json(&out.join("upper-body/eval-original.json"))["episode_results"][0]["pose_seed"],
+        seed2["episode_results"][0]["pose_seed"],
+        "another seed, other poses"
+    );
+    let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
+    assert!(
+        md.contains("## Seeds (the whole pipeline with master seeds 1, 2)"),
+        "{md}"
+    );
+    let cells = row(&md[md.find("## Seeds").unwrap()..], "| upper-body |");
+    assert!(
+        cells[1].ends_with(&format!("({first:.2}, {second:.2})")),
+        "{cells:?}"
+    );
+    let v = json(&out.join("results.json"));
+    assert_eq!(v["seeds"]["seeds"], serde_json::json!([1, 2]));
+    assert!(out.join("seed-2/RESULTS.md").is_file());
+}
+
 #[test]
 fn bad_targets_and_budgets_are_one_line_errors() {
     let dir = temp_dir("bad");
@@ -371,6 +426,10 @@ fn bad_targets_and_budgets_are_one_line_errors() {
         (
             vec!["reproduce", "--ppo-rollouts", "0", "--out", "o"],
             "--ppo-rollouts must be at least 1",
+        ),
+        (
+            vec!["reproduce", "--seeds", "0", "--out", "o"],
+            "--seeds must be at least 1",
         ),
         (
             vec!["reproduce", "--supervised-presets", "bogus", "--out", "o"],

@@ -10,6 +10,13 @@ use policy::ppo::Preset;
 /// One step of the pipeline.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PipelineEvent {
+    /// The run of master seed `seed` begins, into `out` (only when several seeds run).
+    SeedStarted {
+        /// The master seed.
+        seed: u64,
+        /// Its output directory.
+        out: PathBuf,
+    },
     /// Target `index` (from 1) of `count` begins.
     TargetStarted {
         /// Its place in the run, from 1.
@@ -111,6 +118,9 @@ pub enum PipelineEvent {
 impl fmt::Display for PipelineEvent {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            PipelineEvent::SeedStarted { seed, out } => {
+                write!(f, "seed {seed} -> {}", out.display())
+            }
             PipelineEvent::TargetStarted {
                 index,
                 count,

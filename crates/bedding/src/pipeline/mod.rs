@@ -32,7 +32,7 @@ pub mod results;
 pub mod supervised_presets;
 pub mod targets;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -61,6 +61,9 @@ pub struct ReproduceJob {
     pub out: PathBuf,
     /// The command line that regenerates this run, quoted in the reports.
     pub command: String,
+    /// Master seeds the whole pipeline runs with, in order (at least one). The first writes into `out`, each
+    /// further seed S into `out/seed-S`; with several, `out/RESULTS.md` and `out/results.json` end with their spread.
+    pub seeds: Vec<u64>,
 }
 
 /// How a reproduction run ended.
@@ -83,8 +86,10 @@ pub enum ReproduceEnd {
     },
 }
 
-/// Runs the pipeline of every target of `job` into `job.out`, reporting each stage to `progress`; after every
-/// target `RESULTS.md`, `summary.png` and `results.json` are rewritten, so a long run shows its progress.
+/// Runs the pipeline of every target of `job` for each of its seeds, reporting each stage to `progress`; after
+/// every target the seed's `RESULTS.md`, `summary.png` and `results.json` are rewritten, so a long run shows its
+/// progress; with several seeds the first seed's reports end with the spread over all of them
+/// ([`crate::report::seeds`]).
 pub fn reproduce(
     job: &ReproduceJob,
     stop: &StopToken,
@@ -92,9 +97,71 @@ pub fn reproduce(
 ) -> Result<ReproduceEnd> {
     job.config.validate()?;
     job.config.collect.validate()?;
-    std::fs::create_dir_all(&job.out)
-        .with_context(|| format!("cannot create {}", job.out.display()))?;
-    let (config, budget, command) = (&job.config, &job.budget, job.command.as_str());
+    let Some(&first_seed) = job.seeds.first() else {
+        anyhow::bail!("--seeds must be at least 1");
+    };
+    let t0 = Instant::now();
+    let mut runs: Vec<(u64, Vec<TargetResult>)> = Vec::new();
+    for &seed in &job.seeds {
+        let out = seed_dir(&job.out, first_seed, seed);
+        let config = Config {
+            seed,
+            ..job.config.clone()
+        };
+        if job.seeds.len() > 1 {
+            progress(PipelineEvent::SeedStarted {
+                seed,
+                out: out.clone(),
+            });
+        }
+        match reproduce_seed(job, &config, &out, stop, &mut progress)? {
+            Ok(results) => runs.push((seed, results)),
+            Err(target) => return Ok(ReproduceEnd::Stopped { target }),
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    let (_, results) = runs[0].clone();
+    if runs.len() > 1 {
+        let md_path = job.out.join("RESULTS.md");
+        let mut md = std::fs::read_to_string(&md_path)
+            .with_context(|| format!("cannot read {}", md_path.display()))?;
+        md.push_str(&crate::report::seeds::seeds_markdown(&runs, &job.budget));
+        crate::io::write_file(&md_path, md.as_bytes())?;
+        let json_path = job.out.join("results.json");
+        let mut v: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(&json_path)
+                .with_context(|| format!("cannot read {}", json_path.display()))?,
+        )?;
+        v["seeds"] = crate::report::seeds::seeds_json(&runs, &job.budget);
+        crate::io::write_file(&json_path, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    }
+    Ok(ReproduceEnd::Finished {
+        results,
+        wall_s,
+        results_md: job.out.join("RESULTS.md"),
+    })
+}
+
+/// Where the run of `seed` writes: `out` for the first seed, `out/seed-<seed>` for the others.
+pub fn seed_dir(out: &Path, first_seed: u64, seed: u64) -> PathBuf {
+    if seed == first_seed {
+        out.to_path_buf()
+    } else {
+        out.join(format!("seed-{seed}"))
+    }
+}
+
+/// The pipeline of every target of `job` with `config`'s seed into `out`; the results, or the target that was
+/// stopped.
+fn reproduce_seed(
+    job: &ReproduceJob,
+    config: &Config,
+    out: &Path,
+    stop: &StopToken,
+    progress: &mut impl FnMut(PipelineEvent),
+) -> Result<Result<Vec<TargetResult>, Target>> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let (budget, command) = (&job.budget, job.command.as_str());
     let t0 = Instant::now();
     let mut results = Vec::new();
     for (i, &target) in job.targets.iter().enumerate() {
@@ -103,18 +170,15 @@ pub fn reproduce(
             count: job.targets.len(),
             target,
         });
-        let dir = job.out.join(target.to_string());
-        match run_target(config, target, budget, &dir, stop, &mut progress)? {
+        let dir = out.join(target.to_string());
+        match run_target(config, target, budget, &dir, stop, progress)? {
             Ok(r) => results.push(r),
-            Err(Stopped) => return Ok(ReproduceEnd::Stopped { target }),
+            Err(Stopped) => return Ok(Err(target)),
         }
         let total_s = t0.elapsed().as_secs_f64();
         let md = results_markdown(&results, budget, command, config, total_s);
-        crate::io::write_file(&job.out.join("RESULTS.md"), md.as_bytes())?;
-        write_figure(
-            &job.out.join("summary.png"),
-            &summary_figure(&results, budget),
-        )?;
+        crate::io::write_file(&out.join("RESULTS.md"), md.as_bytes())?;
+        write_figure(&out.join("summary.png"), &summary_figure(&results, budget))?;
         let v = results_json(
             command,
             budget,
@@ -123,13 +187,9 @@ pub fn reproduce(
             i + 1 == job.targets.len(),
         );
         crate::io::write_file(
-            &job.out.join("results.json"),
+            &out.join("results.json"),
             serde_json::to_string_pretty(&v)?.as_bytes(),
         )?;
     }
-    Ok(ReproduceEnd::Finished {
-        results,
-        wall_s: t0.elapsed().as_secs_f64(),
-        results_md: job.out.join("RESULTS.md"),
-    })
+    Ok(Ok(results))
 }

@@ -62,6 +62,10 @@ pub struct ReproduceArgs {
     /// --quick).
     #[arg(long)]
     pub ppo_rollouts: Option<u64>,
+    /// Run the whole pipeline with N master seeds, the seed and the N - 1 after it: the first into --out, seed S
+    /// into OUT/seed-S, and the spread over all of them at the end of OUT/RESULTS.md.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
 }
 
 /// The budget the flags ask for, before the config's defaults fill it in.
@@ -123,6 +127,9 @@ pub fn command_line(args: &ReproduceArgs, config: Option<&Path>, seed: Option<u6
     if let Some(n) = args.ppo_rollouts {
         let _ = write!(c, " --ppo-rollouts {n}");
     }
+    if args.seeds != 1 {
+        let _ = write!(c, " --seeds {}", args.seeds);
+    }
     let _ = write!(c, " --out {}", args.out.display());
     c
 }
@@ -148,6 +155,13 @@ pub fn run(
             .collect::<Result<_>>()?
     };
     let budget = Budget::new(&budget_request(args)?, &config.collect)?;
+    if args.seeds == 0 {
+        anyhow::bail!("--seeds must be at least 1");
+    }
+    let seeds = (0..args.seeds)
+        .map(|k| config.seed.checked_add(k))
+        .collect::<Option<Vec<u64>>>()
+        .ok_or_else(|| anyhow::anyhow!("--seeds {}: the seeds pass 2^64", args.seeds))?;
     let command = command_line(args, config_path, seed);
     let job = ReproduceJob {
         config,
@@ -155,6 +169,7 @@ pub fn run(
         budget,
         out: args.out.clone(),
         command,
+        seeds,
     };
     let stop = StopFlags::register()?;
     let (results, total_s, results_md) =
@@ -242,6 +257,7 @@ mod tests {
             supervised_presets: vec!["all-poses".into(), "ensemble".into()],
             ppo_presets: vec!["paper".into(), "tuned".into()],
             ppo_rollouts: None,
+            seeds: 1,
         }
     }
 
@@ -254,13 +270,14 @@ mod tests {
             supervised_presets: vec!["none".into()],
             ppo_presets: vec!["tuned".into()],
             ppo_rollouts: Some(96),
+            seeds: 3,
             ..args(true)
         };
         assert_eq!(
             command_line(&a, Some(Path::new("c.toml")), Some(7)),
             "bedding --config c.toml --seed 7 reproduce --targets left-arm,upper-body --quick \
              --oracle-episodes 4 --min-reward 50 --supervised-presets none --ppo-presets tuned --ppo-rollouts 96 \
-             --out results"
+             --seeds 3 --out results"
         );
         assert_eq!(
             command_line(&args(false), None, None),
