@@ -13,12 +13,13 @@
 
 use human::Target;
 use serde::{Deserialize, Serialize};
-use task::{Action, OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
+use task::{Action, ActionSpace, OBSERVATION_LEN, OBSERVATION_NAMES, Observation};
 
 use crate::model_codec::{CodecError, Container, TensorRef};
 
 use policy::mlp::{
     ACTIVATIONS, Activation, InputNormalisation, LAYER_SIZES, LayerParameters, Mlp, TENSOR_NAMES,
+    layer_sizes,
 };
 use policy::supervised::TrainConfig;
 
@@ -63,7 +64,12 @@ pub struct ModelMetadata {
     pub bedding_version: String,
     /// The body part the policy uncovers.
     pub target: Target,
-    /// Layer widths, [`LAYER_SIZES`].
+    /// The space of the actions the network outputs (its last layer is this space's dimension wide). Left out
+    /// of the file for `pull`, so files written before action spaces existed read as `pull` and pull models
+    /// keep their bytes.
+    #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
+    pub action_space: ActionSpace,
+    /// Layer widths, [`layer_sizes`] of the action space's dimension ([`LAYER_SIZES`] for a pull).
     pub architecture: Vec<usize>,
     /// Activation of each layer, [`ACTIVATIONS`].
     pub activations: Vec<Activation>,
@@ -99,6 +105,7 @@ impl ModelMetadata {
             format_version: MODEL_FORMAT_VERSION,
             bedding_version: env!("CARGO_PKG_VERSION").to_string(),
             target,
+            action_space: ActionSpace::Pull,
             architecture: LAYER_SIZES.to_vec(),
             activations: ACTIVATIONS.to_vec(),
             normalisation,
@@ -108,6 +115,15 @@ impl ModelMetadata {
             data,
             final_train_mse,
             final_holdout_mse,
+        }
+    }
+
+    /// The same metadata for a network acting in `space` (its output layer [`ActionSpace::dim`] wide).
+    pub fn in_space(self, space: ActionSpace) -> ModelMetadata {
+        ModelMetadata {
+            action_space: space,
+            architecture: layer_sizes(space.dim()).to_vec(),
+            ..self
         }
     }
 }
@@ -148,6 +164,17 @@ impl Model {
                 "normalisation differs from the network's input transform".into(),
             ));
         }
+        if mlp.outputs() != metadata.action_space.dim() {
+            return Err(model_file_error(
+                CodecError::Metadata,
+                format!(
+                    "the network has {} outputs, action space {} has {}",
+                    mlp.outputs(),
+                    metadata.action_space,
+                    metadata.action_space.dim()
+                ),
+            ));
+        }
         Ok(Model { mlp, metadata })
     }
 
@@ -177,7 +204,7 @@ impl Model {
     pub fn act(&self, observation: &Observation) -> Result<Action, ModelError> {
         let y = self.mlp.predict(&observation.0)?;
         // tanh keeps every component in [-1, 1], so this cannot fail for finite weights and inputs.
-        Action::new(y).map_err(|e| {
+        Action::in_space(self.metadata.action_space, &y).map_err(|e| {
             ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
                 "network output: {e}"
             )))
@@ -187,8 +214,9 @@ impl Model {
     /// The model file's bytes (through the one codec, [`crate::model_codec`]).
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
         let params = self.mlp.parameters()?;
+        let sizes = layer_sizes(self.metadata.action_space.dim());
         let shapes: Vec<([usize; 2], [usize; 1])> = (0..params.len())
-            .map(|k| ([LAYER_SIZES[k + 1], LAYER_SIZES[k]], [LAYER_SIZES[k + 1]]))
+            .map(|k| ([sizes[k + 1], sizes[k]], [sizes[k + 1]]))
             .collect();
         let mut tensors = Vec::new();
         for (k, layer) in params.iter().enumerate() {
@@ -226,18 +254,21 @@ impl Model {
                 ),
             ));
         }
+        let outputs = metadata.action_space.dim();
+        let sizes = layer_sizes(outputs);
         let mut layers = Vec::new();
         for (k, (wname, bname)) in TENSOR_NAMES.iter().enumerate() {
-            let (fan_in, fan_out) = (LAYER_SIZES[k], LAYER_SIZES[k + 1]);
+            let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
             let weight = container.tensor(wname, &[fan_out, fan_in])?;
             let bias = container.tensor(bname, &[fan_out])?;
             layers.push(LayerParameters { weight, bias });
         }
-        let mlp =
-            Mlp::from_parameters(&layers, metadata.normalisation.clone()).map_err(|e| match e {
+        let mlp = Mlp::from_parameters(&layers, metadata.normalisation.clone(), outputs).map_err(
+            |e| match e {
                 policy::mlp::MlpError::Invalid(m) => model_file_error(CodecError::Tensors, m),
                 other => ModelError::Mlp(other),
-            })?;
+            },
+        )?;
         Model::new(mlp, metadata)
     }
 }
@@ -279,10 +310,11 @@ fn check_metadata(m: &ModelMetadata) -> Result<(), ModelError> {
             m.format, m.format_version
         ));
     }
-    if m.architecture != LAYER_SIZES {
+    let sizes = layer_sizes(m.action_space.dim());
+    if m.architecture != sizes {
         return bad(format!(
-            "architecture {:?}, this bedding runs {:?}",
-            m.architecture, LAYER_SIZES
+            "architecture {:?}, this bedding runs {:?} for action space {}",
+            m.architecture, sizes, m.action_space
         ));
     }
     if m.activations != ACTIVATIONS {

@@ -25,7 +25,12 @@ fn provenance() -> DataProvenance {
 }
 
 fn model(seed: u64, normalisation: InputNormalisation) -> Model {
-    let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(seed), normalisation.clone()).unwrap();
+    let mlp = Mlp::glorot(
+        &mut ChaCha8Rng::seed_from_u64(seed),
+        normalisation.clone(),
+        4,
+    )
+    .unwrap();
     let meta = ModelMetadata::new(
         Target::LeftArm,
         normalisation,
@@ -95,10 +100,13 @@ fn a_saved_model_loads_to_bitwise_identical_outputs() {
             m.mlp().parameters().unwrap()
         );
         let (a, b) = (
-            m.act(&observation()).unwrap().unit(),
-            back.act(&observation()).unwrap().unit(),
+            m.act(&observation()).unwrap().unit().to_vec(),
+            back.act(&observation()).unwrap().unit().to_vec(),
         );
-        assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits));
+        assert_eq!(
+            a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
         assert_eq!(
             back.to_bytes().unwrap(),
             bytes,
@@ -293,7 +301,12 @@ fn a_model_for_another_target_is_refused_when_a_target_is_requested() {
 
 #[test]
 fn metadata_that_does_not_describe_the_network_is_refused() {
-    let mlp = Mlp::glorot(&mut ChaCha8Rng::seed_from_u64(1), InputNormalisation::None).unwrap();
+    let mlp = Mlp::glorot(
+        &mut ChaCha8Rng::seed_from_u64(1),
+        InputNormalisation::None,
+        4,
+    )
+    .unwrap();
     let meta = ModelMetadata::new(
         Target::LeftArm,
         InputNormalisation::fit(&[[1.0; 12], [2.0; 12]]),
@@ -326,7 +339,7 @@ proptest! {
         bytes[p] = byte;
         bytes.truncate(bytes.len() - cut % 3);
         if let Ok(m) = Model::from_bytes(&bytes) {
-            let a = m.act(&observation()).unwrap().unit();
+            let a = m.act(&observation()).unwrap().unit().to_vec();
             prop_assert!(a.iter().all(|v| v.is_finite()));
         }
     }

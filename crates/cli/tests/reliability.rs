@@ -78,6 +78,7 @@ fn header(target: Target) -> Header {
         shard: [0, 1],
         vary_blanket: false,
         vary_body: false,
+        action_space: task::ActionSpace::Pull,
         config_hash: "0000000000000000".into(),
         config: serde_json::json!({}),
     }
@@ -94,7 +95,7 @@ fn record(pose: u64, candidate: u32) -> RolloutRecord {
         observation: [
             0.1, 0.2, 2.9, -0.1, 0.2, -2.9, 0.3, -0.3, 2.7, -0.3, -0.3, -2.7,
         ],
-        action: [0.1, 0.2, -0.1, -0.2],
+        action: vec![0.1, 0.2, -0.1, -0.2],
         reward: Reward {
             total: 95.0,
             ..Reward::default()
@@ -700,6 +701,59 @@ fn cases() -> Vec<Case> {
     );
     locked.locked = Some("d.jsonl");
     out.push(locked);
+    // Action spaces (docs/ACTIONS.md).
+    out.push(case(
+        "action space",
+        "unknown name",
+        vec![],
+        args(&["sim", "--action-space", "spiral", "--action", "0,0,0,0"]),
+    ));
+    out.push(case(
+        "action space",
+        "four numbers for via-point",
+        vec![],
+        args(&["sim", "--action-space", "via-point", "--action", "0,0,0,0"]),
+    ));
+    out.push(case(
+        "action space",
+        "a pull model asked for two pulls (act)",
+        model(),
+        args(&[
+            "act",
+            "--model",
+            "m.safetensors",
+            "--obs",
+            OBS,
+            "--action-space",
+            "two-pulls",
+        ]),
+    ));
+    out.push(case(
+        "action space",
+        "a pull model asked for a via point (eval)",
+        model(),
+        args(&[
+            "eval",
+            "--model",
+            "m.safetensors",
+            "--action-space",
+            "via-point",
+        ]),
+    ));
+    out.push(case(
+        "action space",
+        "PPO in a space other than pull",
+        vec![],
+        args(&[
+            "train",
+            "--algo",
+            "ppo",
+            "--rollouts",
+            "8",
+            "--action-space",
+            "via-point",
+        ]),
+    ));
     out
 }
 

@@ -23,7 +23,7 @@ pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: b
         .map(|r| Pair {
             pose: r.pose,
             observation: r.observation,
-            action: r.action,
+            action: r.action.clone(),
             reward: r.reward.total,
         });
     if !best_per_pose {
@@ -157,7 +157,8 @@ pub fn train_supervised(
         data,
         last.train_mse,
         last.holdout_mse,
-    );
+    )
+    .in_space(header.action_space);
     let model = Model::new(trained.mlp.clone(), metadata)
         .map_err(|e| anyhow::anyhow!("{}: {e}", job.out.display()))?;
     crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
