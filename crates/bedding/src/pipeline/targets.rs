@@ -172,27 +172,18 @@ pub fn run_ppo(
         )?,
     )?;
     let pictures_s = t_pictures.elapsed().as_secs_f64();
-    let mut reports = [None, None, None];
-    for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
-        let (report, seconds) = run_eval(
-            config,
-            target,
-            &policy,
-            None,
-            EvalConfig {
-                episodes: budget.episodes,
-                vary_blanket,
-                vary_body,
-            },
-            dir,
-            &format!("ppo-{preset}-{condition}"),
-            &[&model_path],
-            progress,
-        )?;
-        result.eval_s += seconds;
-        *slot = Some(EvalStats::of(&report));
-    }
-    [result.original, result.vary_blanket, result.vary_body] = reports;
+    let (reports, eval_s) = run_conditions(
+        config,
+        target,
+        &policy,
+        budget,
+        dir,
+        &|condition| format!("ppo-{preset}-{condition}"),
+        &[&model_path],
+        progress,
+    )?;
+    result.eval_s = eval_s;
+    [result.original, result.vary_blanket, result.vary_body] = reports.map(Some);
     Ok(Ok((result, pictures_s)))
 }
 
@@ -275,12 +266,41 @@ fn run_supervised_preset(
         Box::new(Ensemble::new(members)?)
     };
     let models: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
-    let mut reports = [None, None, None];
-    for (slot, (condition, vary_blanket, vary_body)) in reports.iter_mut().zip(CONDITIONS) {
-        let (report, seconds) = run_eval(
+    let (reports, eval_s) = run_conditions(
+        config,
+        target,
+        policy.as_ref(),
+        budget,
+        dir,
+        &|condition| preset.eval_name(condition),
+        &models,
+        progress,
+    )?;
+    result.eval_s = eval_s;
+    [result.original, result.vary_blanket, result.vary_body] = reports.map(Some);
+    Ok(result)
+}
+
+/// Evaluates `policy` (from the files `models`) in the three conditions on the budget's episodes, each report named
+/// `name(condition)`; the three summaries and the seconds they took.
+#[allow(clippy::too_many_arguments)]
+fn run_conditions(
+    config: &Config,
+    target: Target,
+    policy: &dyn crate::policy::Policy,
+    budget: &Budget,
+    dir: &Path,
+    name: &dyn Fn(&str) -> String,
+    models: &[&Path],
+    progress: &mut dyn FnMut(PipelineEvent),
+) -> Result<([EvalStats; 3], f64)> {
+    let mut seconds = 0.0;
+    let mut stats = Vec::with_capacity(3);
+    for (condition, vary_blanket, vary_body) in CONDITIONS {
+        let (report, s) = run_eval(
             config,
             target,
-            policy.as_ref(),
+            policy,
             None,
             EvalConfig {
                 episodes: budget.episodes,
@@ -288,15 +308,17 @@ fn run_supervised_preset(
                 vary_body,
             },
             dir,
-            &preset.eval_name(condition),
-            &models,
+            &name(condition),
+            models,
             progress,
         )?;
-        result.eval_s += seconds;
-        *slot = Some(EvalStats::of(&report));
+        seconds += s;
+        stats.push(EvalStats::of(&report));
     }
-    [result.original, result.vary_blanket, result.vary_body] = reports;
-    Ok(result)
+    let stats: [EvalStats; 3] = stats
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("three conditions"))?;
+    Ok((stats, seconds))
 }
 
 /// Runs the whole pipeline for one target into `dir`; `Ok(Err(Stopped))` when the collection or a PPO training

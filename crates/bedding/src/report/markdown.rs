@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use human::Target;
 use policy::ppo::PpoConfig;
 
 use crate::config::Config;
@@ -325,45 +326,30 @@ pub fn results_markdown(
         md,
         "| target | policy | original F1 | varied blanket F1 | varied body F1 | original reward | varied blanket reward | varied body reward |\n|---|---|---|---|---|---|---|---|"
     );
-    let rw = |e: &Option<EvalStats>| e.as_ref().map_or("-".into(), reward_cell);
     for r in results {
-        let _ = writeln!(
-            md,
-            "| {} | supervised | {} | {} | {} | {} | {} | {} |",
-            r.target,
-            f1_cell(&r.original),
-            f1_cell(&r.vary_blanket),
-            f1_cell(&r.vary_body),
-            rw(&r.original),
-            rw(&r.vary_blanket),
-            rw(&r.vary_body)
+        let t = r.target;
+        robustness_row(
+            &mut md,
+            t,
+            "supervised",
+            [&r.original, &r.vary_blanket, &r.vary_body],
         );
         for p in &r.supervised_presets {
-            let _ = writeln!(
-                md,
-                "| {} | supervised {} | {} | {} | {} | {} | {} | {} |",
-                r.target,
-                p.preset,
-                f1_cell(&p.original),
-                f1_cell(&p.vary_blanket),
-                f1_cell(&p.vary_body),
-                rw(&p.original),
-                rw(&p.vary_blanket),
-                rw(&p.vary_body)
+            let label = format!("supervised {}", p.preset);
+            robustness_row(
+                &mut md,
+                t,
+                &label,
+                [&p.original, &p.vary_blanket, &p.vary_body],
             );
         }
         for p in &r.ppo {
-            let _ = writeln!(
-                md,
-                "| {} | PPO {} | {} | {} | {} | {} | {} | {} |",
-                r.target,
-                p.preset,
-                f1_cell(&p.original),
-                f1_cell(&p.vary_blanket),
-                f1_cell(&p.vary_body),
-                rw(&p.original),
-                rw(&p.vary_blanket),
-                rw(&p.vary_body)
+            let label = format!("PPO {}", p.preset);
+            robustness_row(
+                &mut md,
+                t,
+                &label,
+                [&p.original, &p.vary_blanket, &p.vary_body],
             );
         }
     }
@@ -527,6 +513,22 @@ pub fn results_markdown(
         );
     }
     md
+}
+
+/// One row of the robustness table: `policy`'s F1 and reward in the original, varied-blanket and varied-body
+/// conditions.
+fn robustness_row(md: &mut String, target: Target, policy: &str, evals: [&Option<EvalStats>; 3]) {
+    let rw = |e: &Option<EvalStats>| e.as_ref().map_or("-".into(), reward_cell);
+    let _ = writeln!(
+        md,
+        "| {target} | {policy} | {} | {} | {} | {} | {} | {} |",
+        f1_cell(evals[0]),
+        f1_cell(evals[1]),
+        f1_cell(evals[2]),
+        rw(evals[0]),
+        rw(evals[1]),
+        rw(evals[2])
+    );
 }
 
 #[cfg(test)]
