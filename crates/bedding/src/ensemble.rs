@@ -2,11 +2,13 @@
 //! the mean of the members' actions (docs/NETWORKS.md 4.1). A single network's F1 moves by several hundredths with
 //! its training seed at the collections' few dozen poses; the mean of several cancels part of that variance.
 
+use std::path::Path;
+
 use human::Target;
 use task::{Action, ActionSpace, Observation};
 
 use crate::model::{Model, ModelError};
-use crate::policy::{Policy, PolicyError};
+use crate::policy::{LoadError, LoadOptions, ModelFile, Policy, PolicyError, load_policy};
 
 /// Why members cannot form an ensemble.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -97,5 +99,45 @@ impl Policy for Ensemble {
     }
     fn act(&self, observation: &Observation, _seed: u64) -> Result<Action, PolicyError> {
         Ensemble::act(self, observation).map_err(|e| PolicyError(e.to_string()))
+    }
+}
+
+/// Loads the model files `paths` as one policy, with the checks of [`load_policy`] on each: one file is that
+/// file's policy; several are the [`Ensemble`] of their supervised models (PPO files cannot be members, and sampling
+/// needs a single PPO file). The loader of a repeated `--model`.
+pub fn load_members(paths: &[&Path], options: LoadOptions) -> Result<Box<dyn Policy>, LoadError> {
+    match paths {
+        [] => Err(LoadError::Invalid {
+            path: String::new(),
+            message: "no model file given".into(),
+        }),
+        [one] => load_policy(one, options),
+        many => {
+            if options.sample {
+                return Err(LoadError::SampleNeedsPpo);
+            }
+            let mut members = Vec::with_capacity(many.len());
+            for path in many {
+                // The per-file checks (target, action space) of the one loader.
+                load_policy(path, options)?;
+                match ModelFile::read(path)? {
+                    ModelFile::Mlp(m) => members.push(m),
+                    ModelFile::Ppo(_) => {
+                        return Err(LoadError::Invalid {
+                            path: path.display().to_string(),
+                            message:
+                                "a PPO model cannot be an ensemble member (only supervised models)"
+                                    .into(),
+                        });
+                    }
+                }
+            }
+            Ensemble::new(members)
+                .map(|e| Box::new(e) as Box<dyn Policy>)
+                .map_err(|e| LoadError::Invalid {
+                    path: many[0].display().to_string(),
+                    message: e.to_string(),
+                })
+        }
     }
 }

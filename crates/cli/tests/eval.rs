@@ -160,6 +160,43 @@ fn the_random_floor_and_the_oracle_are_seeded_and_the_oracle_beats_the_floor() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// A repeated `--model` is the ensemble of those models: the same model twice acts as that model (the mean of
+/// two equal actions is that action), and the report names both files and the `ensemble` policy.
+#[test]
+fn a_repeated_model_is_the_ensemble_of_the_models() {
+    let d = dir("ensemble");
+    let c = cheap_config(&d);
+    let m = model_file(&d, Target::LowerLegs);
+    let (c, m) = (c.to_str().unwrap(), m.to_str().unwrap());
+    let args = |models: &[&str]| {
+        let mut v = vec!["eval", "--config", c, "--episodes", "2", "--json"];
+        for m in models {
+            v.extend(["--model", m]);
+        }
+        report(&v)
+    };
+    let one = args(&[m]);
+    let two = args(&[m, m]);
+    assert_eq!(two["policy"], "ensemble");
+    assert_eq!(two["model"], serde_json::json!([m, m]));
+    assert_eq!(one["episode_results"], two["episode_results"]);
+    // A second, different member changes the actions.
+    let other = d.join("other.safetensors");
+    std::fs::write(
+        &other,
+        common::random_model(Target::LowerLegs, 6)
+            .to_bytes()
+            .unwrap(),
+    )
+    .unwrap();
+    let mixed = args(&[m, other.to_str().unwrap()]);
+    assert_ne!(
+        mixed["episode_results"][0]["action"],
+        one["episode_results"][0]["action"]
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 #[test]
 fn eval_refuses_bad_models_and_flags_in_one_line() {
     let d = dir("errors");
@@ -184,6 +221,18 @@ fn eval_refuses_bad_models_and_flags_in_one_line() {
     check(
         &["eval", "--policy", "random", "--model", m],
         "--model is only used with --policy model",
+    );
+    let legs = d.join("legs.safetensors");
+    std::fs::write(
+        &legs,
+        common::random_model(Target::LowerLegs, 6)
+            .to_bytes()
+            .unwrap(),
+    )
+    .unwrap();
+    check(
+        &["eval", "--model", m, "--model", legs.to_str().unwrap()],
+        "ensemble members are for left-arm and lower-legs: all must be for one target",
     );
     let junk = d.join("junk.safetensors");
     std::fs::write(&junk, b"\x10\x00\x00\x00\x00\x00\x00\x00{\"a\":1}").unwrap();

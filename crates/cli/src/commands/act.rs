@@ -68,6 +68,23 @@ pub(crate) fn load(
     load_policy(path, options).map_err(load_error)
 }
 
+/// Loads one or several `--model` files as one policy ([`bedding::ensemble::load_members`]: several are the
+/// ensemble of their supervised models), with the checks of [`load`] on each.
+pub(crate) fn load_all(
+    paths: &[&std::path::Path],
+    target: Option<&str>,
+    sample: bool,
+    action_space: Option<task::ActionSpace>,
+) -> Result<Box<dyn bedding::policy::Policy>> {
+    let target = target.map(bedding::messages::parse_target).transpose()?;
+    let options = LoadOptions {
+        target,
+        sample,
+        action_space,
+    };
+    bedding::ensemble::load_members(paths, options).map_err(load_error)
+}
+
 /// Runs `bedding act`.
 pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode> {
     let observation = match (&args.obs, &args.pose_file) {

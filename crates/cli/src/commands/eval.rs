@@ -33,9 +33,10 @@ pub enum PolicyArg {
 /// Flags of `bedding eval`.
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
-    /// The model file written by `bedding train` (required for --policy model).
+    /// The model file written by `bedding train` (required for --policy model). Repeated: the ensemble of those
+    /// supervised models, acting as the mean of their actions (as `reproduce`'s ensemble preset).
     #[arg(long, value_name = "MODEL")]
-    pub model: Option<PathBuf>,
+    pub model: Vec<PathBuf>,
     /// Evaluation episodes (poses), one rollout each for a model.
     #[arg(long, default_value_t = 100)]
     pub episodes: u32,
@@ -95,7 +96,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         .then(|| {
             let mut c = PlanConfig::new(
                 PlanBudget::Rollouts(args.plan_rollouts),
-                args.model.is_some(),
+                !args.model.is_empty(),
             );
             if let Some(s) = args.plan_sigma0 {
                 c.sigma0 = s;
@@ -105,28 +106,22 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
                 .map(|()| c)
         })
         .transpose()?;
-    let policy: Box<dyn Policy> = match (args.policy, &args.model) {
-        (PolicyArg::Model, None) => {
+    let models: Vec<&std::path::Path> = args.model.iter().map(PathBuf::as_path).collect();
+    let load = |sample: bool| {
+        super::act::load_all(
+            &models,
+            args.target.as_deref(),
+            sample,
+            Some(config.rollout.action_space),
+        )
+    };
+    let policy: Box<dyn Policy> = match (args.policy, models.is_empty()) {
+        (PolicyArg::Model, true) => {
             anyhow::bail!(bedding::messages::MODEL_POLICY_NEEDS_A_MODEL)
         }
-        (PolicyArg::Model, Some(path)) => super::act::load(
-            path,
-            args.target.as_deref(),
-            args.sample,
-            Some(config.rollout.action_space),
-        )?,
-        (PolicyArg::Plan, model) => {
-            let warm_start = model
-                .as_ref()
-                .map(|path| {
-                    super::act::load(
-                        path,
-                        args.target.as_deref(),
-                        false,
-                        Some(config.rollout.action_space),
-                    )
-                })
-                .transpose()?;
+        (PolicyArg::Model, false) => load(args.sample)?,
+        (PolicyArg::Plan, no_model) => {
+            let warm_start = (!no_model).then(|| load(false)).transpose()?;
             if warm_start.is_none()
                 && let Some(t) = &args.target
             {
@@ -137,8 +132,8 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
                 config: plan_config.expect("built for --policy plan"),
             })
         }
-        (_, Some(_)) => anyhow::bail!("--model is only used with --policy model or plan"),
-        (kind, None) => {
+        (_, false) => anyhow::bail!("--model is only used with --policy model or plan"),
+        (kind, true) => {
             if let Some(t) = &args.target {
                 config.target = bedding::messages::parse_target(t)?;
             }
@@ -214,7 +209,13 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
     }
     if json_output {
         let mut v = serde_json::to_value(&report.summary)?;
-        v["model"] = json!(args.model.as_ref().map(|p| p.display().to_string()));
+        // No model: null; one: its path; an ensemble: its members' paths (as reproduce's reports).
+        let shown: Vec<String> = args.model.iter().map(|p| p.display().to_string()).collect();
+        v["model"] = match shown.as_slice() {
+            [] => serde_json::Value::Null,
+            [one] => json!(one),
+            many => json!(many),
+        };
         v["episode_results"] = serde_json::to_value(&report.episodes)?;
         v["timing"] = json!({ "seconds": seconds });
         if let Some(c) = &plan_config {
@@ -227,7 +228,13 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
             "{}",
             table(
                 &report,
-                args.model.as_ref().map(|p| p.display().to_string())
+                (!args.model.is_empty()).then(|| {
+                    args.model
+                        .iter()
+                        .map(|p| p.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                })
             )
         );
         println!("  wall time          {seconds:.1} s");
