@@ -8,7 +8,9 @@ use human::Target;
 use task::{Action, ActionSpace, Observation};
 
 use crate::model::{Model, ModelError};
-use crate::policy::{LoadError, LoadOptions, ModelFile, Policy, PolicyError, load_policy};
+use crate::policy::{
+    LoadError, LoadOptions, ModelFile, Policy, PolicyError, load_policy, read_checked,
+};
 
 /// Why members cannot form an ensemble.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -119,8 +121,7 @@ pub fn load_members(paths: &[&Path], options: LoadOptions) -> Result<Box<dyn Pol
             let mut members = Vec::with_capacity(many.len());
             for path in many {
                 // The per-file checks (target, action space) of the one loader.
-                load_policy(path, options)?;
-                match ModelFile::read(path)? {
+                match read_checked(path, options)? {
                     ModelFile::Mlp(m) => members.push(m),
                     ModelFile::Ppo(_) => {
                         return Err(LoadError::Invalid {

@@ -336,6 +336,19 @@ pub struct LoadOptions {
 
 /// Loads a model file of either format as a policy (the one loader of `eval`, `act` and the pipeline).
 pub fn load_policy(path: &Path, options: LoadOptions) -> Result<Box<dyn Policy>, LoadError> {
+    match read_checked(path, options)? {
+        ModelFile::Mlp(_) if options.sample => Err(LoadError::SampleNeedsPpo),
+        ModelFile::Mlp(m) => Ok(Box::new(m)),
+        ModelFile::Ppo(model) => Ok(Box::new(PpoPolicy {
+            model,
+            sample: options.sample,
+        })),
+    }
+}
+
+/// Reads a model file of either format and checks it against `options`' target and action space (the checks of
+/// [`load_policy`], which every loader shares).
+pub fn read_checked(path: &Path, options: LoadOptions) -> Result<ModelFile, LoadError> {
     let file = ModelFile::read(path)?;
     if let Some(requested) = options.target
         && file.target() != requested
@@ -355,12 +368,5 @@ pub fn load_policy(path: &Path, options: LoadOptions) -> Result<Box<dyn Policy>,
             requested,
         });
     }
-    match file {
-        ModelFile::Mlp(_) if options.sample => Err(LoadError::SampleNeedsPpo),
-        ModelFile::Mlp(m) => Ok(Box::new(m)),
-        ModelFile::Ppo(model) => Ok(Box::new(PpoPolicy {
-            model,
-            sample: options.sample,
-        })),
-    }
+    Ok(file)
 }

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use bedding::config::Config;
 use bedding::observation::parse_observation;
-use bedding::policy::{LoadOptions, load_policy};
+use bedding::policy::LoadOptions;
 use serde_json::json;
 
 /// Flags of `bedding act`.
@@ -59,17 +59,11 @@ pub(crate) fn load(
     sample: bool,
     action_space: Option<task::ActionSpace>,
 ) -> Result<Box<dyn bedding::policy::Policy>> {
-    let target = target.map(bedding::messages::parse_target).transpose()?;
-    let options = LoadOptions {
-        target,
-        sample,
-        action_space,
-    };
-    load_policy(path, options).map_err(load_error)
+    load_all(&[path], target, sample, action_space)
 }
 
-/// Loads one or several `--model` files as one policy ([`bedding::ensemble::load_members`]: several are the
-/// ensemble of their supervised models), with the checks of [`load`] on each.
+/// Loads one or several `--model` files as one policy ([`bedding::ensemble::load_members`]: one file is that
+/// file's policy, several the ensemble of their supervised models), each checked as [`load`] says.
 pub(crate) fn load_all(
     paths: &[&std::path::Path],
     target: Option<&str>,
