@@ -65,7 +65,7 @@ pub struct Played {
 }
 
 /// A policy: an action for an observation, and an episode on a scene.
-pub trait Policy: Sync {
+pub trait Policy: Send + Sync {
     /// The name reports use: `model`, `ppo`, `ppo-sampled`, `random` or `oracle`.
     fn name(&self) -> &'static str;
 

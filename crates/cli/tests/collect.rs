@@ -395,3 +395,64 @@ fn a_second_collect_on_the_same_file_is_refused_while_the_first_runs() {
     assert_error(&second, "locked by another running bedding collect");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn warm_start_records_the_model_and_refuses_another_target_or_shards() {
+    let dir = temp_dir("warm-start");
+    let model = common::random_model(human::Target::LowerLegs, 7);
+    std::fs::write(dir.join("m.safetensors"), model.to_bytes().unwrap()).unwrap();
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "collect",
+            "--poses",
+            "1",
+            "--quiet",
+            "--target",
+            "lower-legs",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    ok(&bedding(
+        &dir,
+        &args(&["--out", "warm.jsonl", "--warm-start", "m.safetensors"]),
+    ));
+    ok(&bedding(&dir, &args(&["--out", "cold.jsonl"])));
+    let (warm_header, warm) = read(&dir.join("warm.jsonl"));
+    let (cold_header, cold) = read(&dir.join("cold.jsonl"));
+    let w = warm_header.warm_start.expect("the header names the model");
+    assert_eq!(w.model, "m.safetensors");
+    assert!(cold_header.warm_start.is_none());
+    assert_eq!(warm[0].observation, cold[0].observation);
+    assert_ne!(warm[0].action, cold[0].action, "the search began elsewhere");
+
+    let wrong_target = bedding(
+        &dir,
+        &[
+            "collect",
+            "--poses",
+            "1",
+            "--target",
+            "left-arm",
+            "--out",
+            "x.jsonl",
+            "--warm-start",
+            "m.safetensors",
+        ],
+    );
+    assert_error(&wrong_target, "left-arm");
+    let sharded = bedding(
+        &dir,
+        &args(&[
+            "--shard",
+            "0/2",
+            "--out",
+            "x.jsonl",
+            "--warm-start",
+            "m.safetensors",
+        ]),
+    );
+    assert_error(&sharded, "--warm-start cannot be combined with --shard");
+    assert!(!dir.join("x.jsonl").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -79,6 +79,7 @@ fn header(target: Target) -> Header {
         vary_blanket: false,
         vary_body: false,
         action_space: task::ActionSpace::Pull,
+        warm_start: None,
         config_hash: "0000000000000000".into(),
         config: serde_json::json!({}),
     }

@@ -31,6 +31,7 @@ fn write_data(path: &Path, poses: u64) {
         vary_blanket: false,
         vary_body: false,
         action_space: task::ActionSpace::Pull,
+        warm_start: None,
         config_hash: "0000000000000000".into(),
         config: serde_json::json!({}),
     };

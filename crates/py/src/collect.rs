@@ -20,7 +20,7 @@ use crate::progress::Reporter;
 /// generation in progress is written, then raises: the file holds whole generations and `resume=True` continues it.
 #[pyfunction]
 #[pyo3(signature = (*, target=None, rollouts=None, poses=None, out=None, resume=false, vary_blanket=false,
-    vary_body=false, shard=None, seed=None, config=None, progress=None))]
+    vary_body=false, shard=None, warm_start=None, seed=None, config=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn collect<'py>(
     py: Python<'py>,
@@ -32,6 +32,7 @@ pub fn collect<'py>(
     vary_blanket: bool,
     vary_body: bool,
     shard: Option<String>,
+    warm_start: Option<PathBuf>,
     seed: Option<u64>,
     config: Option<PyRef<'_, PyConfig>>,
     progress: Option<Py<PyAny>>,
@@ -47,6 +48,7 @@ pub fn collect<'py>(
         vary_blanket,
         vary_body,
         shard,
+        warm_start,
     };
     let job = request.into_job(settings).map_err(to_py)?;
     let reporter = Reporter::new(progress);

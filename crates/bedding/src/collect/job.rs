@@ -1,16 +1,70 @@
 //! A collection into a file: the header of the plan, the locked file (created, or resumed with its repairs), the
 //! collection loop appending each generation, and a stop between generations.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{Result, bail};
-use task::{PoseMode, SceneSpec};
+use task::{Observation, PoseMode, SceneSpec};
 
 use super::plan::{Limit, Plan, Shard};
 use super::protocol::{CollectFailure, CollectSummary, GenerationReport, collect};
 use crate::config::Config;
-use crate::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, CollectFile, Header};
+use crate::dataset::{
+    COLLECT_FORMAT, COLLECT_FORMAT_VERSION, CollectFile, Header, WarmStartRecord, fnv1a_hex,
+};
+use crate::policy::{LoadOptions, Policy, load_policy};
 use crate::stop::StopToken;
+
+/// A trained model whose action for each pose's observation starts that pose's CMA-ES, instead of `collect.x0`
+/// (expert iteration: the search refines what the policy already does; docs/BEYOND.md "Warm-started collection").
+#[derive(Clone)]
+pub struct WarmStartModel {
+    /// The model file as given.
+    pub path: PathBuf,
+    /// FNV-1a 64 (hex) of its bytes, recorded in the header.
+    pub fnv1a: String,
+    /// The model as a policy (deterministic: a PPO model acts with its mean).
+    pub policy: Arc<dyn Policy>,
+}
+
+impl std::fmt::Debug for WarmStartModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WarmStartModel")
+            .field("path", &self.path)
+            .field("fnv1a", &self.fnv1a)
+            .finish_non_exhaustive()
+    }
+}
+
+impl WarmStartModel {
+    /// Loads `path` (a supervised or PPO model file) for a collection of `config`'s target and action space; a
+    /// model of another target or space is refused.
+    pub fn load(path: &Path, config: &Config) -> Result<WarmStartModel> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| anyhow::anyhow!("--warm-start {}: {e}", path.display()))?;
+        let options = LoadOptions {
+            target: Some(config.target),
+            sample: false,
+            action_space: Some(config.rollout.action_space),
+        };
+        let policy = load_policy(path, options).map_err(|e| anyhow::anyhow!("--warm-start {e}"))?;
+        Ok(WarmStartModel {
+            path: path.to_path_buf(),
+            fnv1a: fnv1a_hex(&bytes),
+            policy: Arc::from(policy),
+        })
+    }
+
+    /// The start mean of a pose: the policy's action for its observation (normalised units).
+    pub fn start(&self, observation: &Observation, pose_seed: u64) -> Result<Vec<f64>, String> {
+        let action = self
+            .policy
+            .act(observation, pose_seed)
+            .map_err(|e| e.to_string())?;
+        Ok(action.unit().iter().map(|&v| v as f64).collect())
+    }
+}
 
 /// What to collect and where.
 #[derive(Clone, Debug)]
@@ -29,6 +83,8 @@ pub struct CollectJob {
     pub out: PathBuf,
     /// Continue the file if it exists (a missing file starts afresh); without it the file must not exist.
     pub resume: bool,
+    /// Start each pose's CMA-ES at this model's action instead of `collect.x0` (not with shards).
+    pub warm_start: Option<WarmStartModel>,
 }
 
 /// What a front end asks to collect, as the flags of `bedding collect` give it (the Python `collect` takes the same
@@ -51,6 +107,8 @@ pub struct CollectRequest {
     pub vary_body: bool,
     /// `--shard K/N`.
     pub shard: Option<String>,
+    /// `--warm-start MODEL`.
+    pub warm_start: Option<PathBuf>,
 }
 
 /// The rollout budget of a collection given neither a budget nor a pose count (the paper's 5000).
@@ -77,6 +135,10 @@ impl CollectRequest {
             }
             (None, None) => Limit::Rollouts(DEFAULT_ROLLOUTS),
         };
+        let warm_start = match &self.warm_start {
+            Some(p) => Some(WarmStartModel::load(p, &config)?),
+            None => None,
+        };
         let out = self
             .out
             .unwrap_or_else(|| CollectJob::default_out(&config, shard));
@@ -88,6 +150,7 @@ impl CollectRequest {
             vary_body: self.vary_body,
             out,
             resume: self.resume,
+            warm_start,
         })
     }
 }
@@ -116,6 +179,10 @@ impl CollectJob {
             vary_blanket: self.vary_blanket,
             vary_body: self.vary_body,
             action_space: self.config.rollout.action_space,
+            warm_start: self.warm_start.as_ref().map(|w| WarmStartRecord {
+                model: w.path.display().to_string(),
+                model_fnv1a: w.fnv1a.clone(),
+            }),
             config_hash: crate::config::config_hash(&config_json),
             config: config_json,
         }
@@ -174,6 +241,10 @@ pub fn collect_to_file(
     let plan = job.plan();
     plan.validate(&config.collect)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
+    if job.warm_start.is_some() && job.shard.count > 1 {
+        // `bedding merge` checks shards by replaying them, which a warm start would need the model for.
+        bail!("--warm-start cannot be combined with --shard: collect the plan in one file");
+    }
     let header = job.header();
     let population = config.collect.population as usize;
     let opened = CollectFile::open(&job.out, &header, job.resume, population)?;
@@ -189,12 +260,21 @@ pub fn collect_to_file(
         vary_blanket: job.vary_blanket,
         vary_body: job.vary_body,
     };
+    let start;
+    let warm_start: Option<super::protocol::WarmStart> = match &job.warm_start {
+        Some(w) => {
+            start = move |o: &Observation, seed: u64| w.start(o, seed);
+            Some(&start)
+        }
+        None => None,
+    };
     let result = collect(
         &config.task(),
         spec,
         &config.collect,
         &plan,
         &opened.records,
+        warm_start,
         |g| {
             file.append(g.records).map_err(Some)?;
             stored_rollouts += g.records.len() as u64;

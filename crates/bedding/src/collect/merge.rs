@@ -99,6 +99,12 @@ pub enum MergeError {
         /// The shard count.
         count: u32,
     },
+    /// The files were collected from a warm start, which is never sharded ([`super::CollectJob::warm_start`]).
+    #[error("{}: a warm-started collection is never sharded, so there is nothing to merge", .path.display())]
+    WarmStarted {
+        /// The first file.
+        path: PathBuf,
+    },
     /// The first file's header line does not hold its `shard` field as this version writes it.
     #[error("{}: unexpected header layout (no {field})", .path.display())]
     HeaderLayout {
@@ -148,6 +154,11 @@ pub fn merge_shards<P: AsRef<Path>>(files: &[P]) -> Result<Merged, MergeError> {
         return Err(MergeError::NoFiles);
     };
     let (first_path, count) = (*first_path, first.shard[1]);
+    if first.warm_start.is_some() {
+        return Err(MergeError::WarmStarted {
+            path: first_path.to_path_buf(),
+        });
+    }
     for (path, h, _) in &shards[1..] {
         let mut a = h.clone();
         // Same plan: every field but the shard index.
@@ -199,6 +210,7 @@ pub fn merge_shards<P: AsRef<Path>>(files: &[P]) -> Result<Merged, MergeError> {
             config.rollout.action_space,
             &h.plan(),
             records,
+            None,
         )
         .map_err(|error| MergeError::Replay {
             path: path.to_path_buf(),
@@ -300,6 +312,7 @@ mod tests {
             vary_body: false,
             out: out.to_path_buf(),
             resume: false,
+            warm_start: None,
         };
         let end = collect_to_file(&job, &StopToken::new(), |_| {}).unwrap();
         assert!(matches!(end, CollectEnd::Finished(_)));

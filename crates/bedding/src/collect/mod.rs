@@ -36,6 +36,13 @@
 //! stored rewards, without simulating. Because everything is deterministic the continued run produces exactly the
 //! records an uninterrupted run would have produced.
 //!
+//! # Warm start
+//!
+//! [`CollectJob::warm_start`] (`bedding collect --warm-start MODEL`) starts pose k's CMA-ES at the model's action
+//! for the pose's observation instead of x0, with the same σ0, stops and streams; the header records the model's
+//! hash, so a resume continues only from the same model. A resume replays the stored poses from their stored
+//! observations. Sharding is refused with a warm start ([`merge_shards`] replays shards without a model).
+//!
 //! # Merge
 //!
 //! [`merge_shards`] checks that files are the N finished shards of one pose-count plan and joins them into the
@@ -49,13 +56,14 @@ mod protocol;
 
 pub use config::{CollectConfig, CollectError, MAX_POPULATION};
 pub use job::{
-    CollectEnd, CollectJob, CollectProgress, CollectRequest, DEFAULT_ROLLOUTS, collect_to_file,
+    CollectEnd, CollectJob, CollectProgress, CollectRequest, DEFAULT_ROLLOUTS, WarmStartModel,
+    collect_to_file,
 };
 pub use merge::{MergeError, MergeSummary, Merged, merge_shards, merge_to_file};
 pub use plan::{Limit, Plan, Shard};
 pub use protocol::{
     CollectFailure, CollectSummary, GenerationReport, PoseRun, PoseStop, PoseSummary, Replay,
-    collect, replay,
+    WarmStart, collect, replay,
 };
 
 pub use task::seeds::STREAM_CMAES;

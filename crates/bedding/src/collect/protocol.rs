@@ -6,12 +6,18 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use task::{Action, ActionSpace, Scene, SceneSpec, TaskConfig, rollout};
+use task::{Action, ActionSpace, Observation, Scene, SceneSpec, TaskConfig, rollout};
 
 use super::config::{CollectConfig, CollectError};
 use super::plan::Plan;
 use crate::dataset::records::{RolloutRecord, pose_seed};
 use task::seeds::STREAM_CMAES;
+
+/// A warm start: the CMA-ES start mean of a pose from its observation and its scene seed (normalised action units,
+/// as many as the action space has, inside [-1, 1]), for example a trained policy's action
+/// (`bedding collect --warm-start`, [`super::job::CollectJob::warm_start`]). It must be deterministic: a resume
+/// replays the stored poses from their stored observations.
+pub type WarmStart<'a> = &'a (dyn Fn(&Observation, u64) -> Result<Vec<f64>, String> + Sync);
 
 /// Why a pose ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -55,20 +61,41 @@ pub struct PoseRun {
 }
 
 impl PoseRun {
-    /// A fresh CMA-ES over actions of `space` for global pose `pose` of the plan with master seed `seed`.
+    /// A fresh CMA-ES over actions of `space` for global pose `pose` of the plan with master seed `seed`, started
+    /// at [`CollectConfig::start_mean`].
     pub fn new(
         config: &CollectConfig,
         space: ActionSpace,
         seed: u64,
         pose: u64,
     ) -> Result<PoseRun, CollectError> {
+        PoseRun::starting_at(config, space, seed, pose, &config.start_mean(space))
+    }
+
+    /// As [`PoseRun::new`], started at `x0` instead (a warm start): normalised units, `space.dim()` of them,
+    /// each finite and inside [-1, 1], else [`CollectError::InvalidConfig`].
+    pub fn starting_at(
+        config: &CollectConfig,
+        space: ActionSpace,
+        seed: u64,
+        pose: u64,
+        x0: &[f64],
+    ) -> Result<PoseRun, CollectError> {
         config.validate()?;
+        if x0.len() != space.dim() {
+            return Err(CollectError::InvalidConfig(format!(
+                "pose {pose}: start of {} numbers, the action space {space} has {}",
+                x0.len(),
+                space.dim()
+            )));
+        }
+        if let Some(v) = x0.iter().find(|v| !(-1.0..=1.0).contains(*v)) {
+            return Err(CollectError::InvalidConfig(format!(
+                "pose {pose}: start {v} lies outside [-1, 1]"
+            )));
+        }
         let ps = pose_seed(seed, pose);
-        let es = Cmaes::new(
-            &config.start_mean(space),
-            config.sigma0,
-            &config.cmaes_config(),
-        )?;
+        let es = Cmaes::new(x0, config.sigma0, &config.cmaes_config())?;
         let mut rng = ChaCha8Rng::seed_from_u64(ps);
         rng.set_stream(STREAM_CMAES);
         Ok(PoseRun {
@@ -247,6 +274,7 @@ pub fn replay(
     space: ActionSpace,
     plan: &Plan,
     records: &[RolloutRecord],
+    warm_start: Option<WarmStart>,
 ) -> Result<Replay, CollectError> {
     config.validate()?;
     plan.validate(config)?;
@@ -274,8 +302,8 @@ pub fn replay(
                 records[i].pose
             )));
         }
-        let mut run = PoseRun::new(config, space, plan.seed, pose)?;
         let observation = records[i].observation;
+        let mut run = start_pose(config, space, plan.seed, pose, &observation, warm_start)?;
         while i < records.len() && records[i].pose == pose {
             if budget.is_some_and(|b| out.generations >= b) {
                 return Err(CollectError::Mismatch(format!(
@@ -380,6 +408,37 @@ impl<E> From<CollectError> for CollectFailure<E> {
     }
 }
 
+/// The scene of global pose `pose` of the plan with master seed `seed`.
+fn build_scene(
+    task: &TaskConfig,
+    spec: SceneSpec,
+    pose: u64,
+    seed: u64,
+) -> Result<Scene, CollectError> {
+    Scene::build(task, spec, pose_seed(seed, pose)).map_err(|e| CollectError::Scene {
+        pose,
+        message: e.to_string(),
+    })
+}
+
+/// The CMA-ES of global pose `pose`, started at `collect.x0` or at the warm start's action for the pose's
+/// observation.
+fn start_pose(
+    config: &CollectConfig,
+    space: ActionSpace,
+    seed: u64,
+    pose: u64,
+    observation: &[f32; 12],
+    warm_start: Option<WarmStart>,
+) -> Result<PoseRun, CollectError> {
+    let Some(start) = warm_start else {
+        return PoseRun::new(config, space, seed, pose);
+    };
+    let x0 = start(&Observation(*observation), pose_seed(seed, pose))
+        .map_err(|m| CollectError::InvalidConfig(format!("warm start of pose {pose}: {m}")))?;
+    PoseRun::starting_at(config, space, seed, pose, &x0)
+}
+
 /// Runs (or, given stored records, continues) shard `plan.shard` of the plan. `spec` gives the target and the
 /// randomisation; every pose uses a random human pose. `on_generation` receives each newly simulated generation
 /// in plan order, after CMA-ES was told; it must store it before returning.
@@ -389,6 +448,7 @@ pub fn collect<E>(
     config: &CollectConfig,
     plan: &Plan,
     stored: &[RolloutRecord],
+    warm_start: Option<WarmStart>,
     mut on_generation: impl FnMut(&GenerationReport) -> Result<(), E>,
 ) -> Result<CollectSummary, CollectFailure<E>> {
     let spec = SceneSpec {
@@ -396,7 +456,7 @@ pub fn collect<E>(
         ..spec
     };
     let space = task.rollout.action_space;
-    let state = replay(config, space, plan, stored)?;
+    let state = replay(config, space, plan, stored, warm_start)?;
     let budget = plan.generation_budget(config);
     let mut generations = state.generations;
     let mut summary = CollectSummary {
@@ -423,22 +483,24 @@ pub fn collect<E>(
         if budget.is_some_and(|b| generations >= b) {
             break;
         }
-        let mut run = match current.take() {
-            Some(run) => run,
+        let (mut run, scene) = match current.take() {
+            Some(run) => {
+                let scene = build_scene(task, spec, run.summary().pose, plan.seed)?;
+                (run, scene)
+            }
             None => match poses.next() {
                 Some(k) => {
                     poses_begun += 1;
-                    PoseRun::new(config, space, plan.seed, k)?
+                    // A warm start needs the scene's observation, so the pose's CMA-ES starts after its scene.
+                    let scene = build_scene(task, spec, k, plan.seed)?;
+                    let observation = scene.observation.0;
+                    let run = start_pose(config, space, plan.seed, k, &observation, warm_start)?;
+                    (run, scene)
                 }
                 None => break,
             },
         };
         let pose = run.summary().pose;
-        let scene =
-            Scene::build(task, spec, run.summary().pose_seed).map_err(|e| CollectError::Scene {
-                pose,
-                message: e.to_string(),
-            })?;
         if run.summary().generations > 0
             && check_observation.is_some_and(|o| o != scene.observation.0)
         {

@@ -7,5 +7,6 @@ pub mod records;
 
 pub use file::{CollectFile, Complete, Opened, read_complete, read_partial, to_bytes};
 pub use records::{
-    COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord, fnv1a_hex, pose_seed,
+    COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord, WarmStartRecord, fnv1a_hex,
+    pose_seed,
 };

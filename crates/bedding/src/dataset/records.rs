@@ -43,10 +43,24 @@ pub struct Header {
     /// existed read as `pull` and pull collections keep their bytes.
     #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
     pub action_space: ActionSpace,
+    /// The model whose action started every pose's CMA-ES (`bedding collect --warm-start`); left out of the file
+    /// for the paper's protocol (start at `collect.x0`), so those files keep their bytes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<WarmStartRecord>,
     /// Hash (FNV-1a 64, hex) of the canonical JSON of the full configuration; equal plans have equal hashes.
     pub config_hash: String,
     /// The full configuration (the [`crate::config::Config`] TOML tree as JSON).
     pub config: serde_json::Value,
+}
+
+/// The warm-start model of a collection, as its header records it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarmStartRecord {
+    /// The model file as it was given (informative: a resume may name it by another path).
+    pub model: String,
+    /// FNV-1a 64 (hex) of the model file's bytes: a resume must start from the same model.
+    pub model_fnv1a: String,
 }
 
 impl Header {
@@ -65,7 +79,7 @@ impl Header {
     /// The first field in which two headers differ (`None` when they describe the same file of the same plan).
     /// `config` itself is compared through `config_hash`.
     pub fn first_difference(&self, other: &Header) -> Option<&'static str> {
-        let fields: [(&'static str, bool); 11] = [
+        let fields: [(&'static str, bool); 12] = [
             ("format", self.format == other.format),
             (
                 "format_version",
@@ -82,6 +96,11 @@ impl Header {
             ("vary_blanket", self.vary_blanket == other.vary_blanket),
             ("vary_body", self.vary_body == other.vary_body),
             ("action_space", self.action_space == other.action_space),
+            (
+                "warm_start",
+                self.warm_start.as_ref().map(|w| &w.model_fnv1a)
+                    == other.warm_start.as_ref().map(|w| &w.model_fnv1a),
+            ),
             ("config_hash", self.config_hash == other.config_hash),
         ];
         fields

@@ -361,6 +361,7 @@ mod tests {
             vary_blanket: false,
             vary_body: false,
             action_space: task::ActionSpace::Pull,
+            warm_start: None,
             config_hash: String::new(),
             config: serde_json::to_value(&config).unwrap(),
         };

@@ -352,6 +352,7 @@ pub fn run_target(
         vary_body: false,
         out: data.clone(),
         resume: true,
+        warm_start: None,
     };
     let end = collect_to_file(&job, stop, |p| {
         if let CollectProgress::Opened { warnings, .. } = p {

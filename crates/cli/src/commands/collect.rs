@@ -51,6 +51,10 @@ pub struct CollectArgs {
     /// Collect shard K of N (0-based): poses K, K+N, K+2N, ...; needs --poses.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
+    /// Start each pose's CMA-ES at this model's action for the pose (a supervised or PPO model file of the same
+    /// target and action space) instead of `collect.x0`; not with --shard.
+    #[arg(long, value_name = "MODEL")]
+    pub warm_start: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -67,6 +71,7 @@ pub(crate) fn job(config: Config, args: &CollectArgs) -> Result<CollectJob> {
         vary_blanket: args.vary_blanket,
         vary_body: args.vary_body,
         shard: args.shard.clone(),
+        warm_start: args.warm_start.clone(),
     }
     .into_job(config)
 }

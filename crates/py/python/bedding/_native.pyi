@@ -192,13 +192,14 @@ def collect(
     vary_blanket: bool = False,
     vary_body: bool = False,
     shard: str | None = None,
+    warm_start: str | PathLike[str] | None = None,
     seed: int | None = None,
     config: Config | None = None,
     progress: Callable[[dict[str, Any]], object] | None = None,
 ) -> dict[str, Any]:
     """``bedding collect``: the CMA-ES collection into a resumable JSON Lines file (the CLI's bytes); returns the
     summary of ``bedding --json collect`` without timing. ``rollouts`` defaults to 5000 (or ``poses`` instead);
-    ``shard`` is ``"K/N"``. Ctrl-C stops after a whole generation and raises KeyboardInterrupt."""
+    ``shard`` is ``"K/N"``; ``warm_start`` a model file whose action starts each pose's CMA-ES. Ctrl-C stops after a whole generation and raises KeyboardInterrupt."""
 
 def merge(out: str | PathLike[str], files: Sequence[str | PathLike[str]]) -> dict[str, Any]:
     """``bedding merge OUT FILE...``: joins the finished shard files of one collection plan (``collect(...,
