@@ -46,6 +46,10 @@ pub mod report;
 pub mod stop;
 pub mod train;
 
+/// The build: the git commit this library was compiled from (12 hex digits, `-dirty` when tracked files differed
+/// from it), or `unknown` outside a git checkout (set by `build.rs`).
+pub const BUILD: &str = env!("BEDDING_BUILD");
+
 // The networks of the `policy` crate are built for the task's observation and action widths.
 const _: () = assert!(::policy::OBSERVATION_DIM == task::OBSERVATION_LEN);
 const _: () = assert!(::policy::ACTION_DIM == task::ACTION_COMPONENTS.len());

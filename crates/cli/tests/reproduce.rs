@@ -121,6 +121,9 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     assert_eq!(png_size(&out.join("summary.png")), (1600, 44 + 2 * 420));
     let results = json(&out.join("results.json"));
     assert_eq!(results["complete"], true);
+    // The build that produced the run is named in both reports (bedding::BUILD).
+    assert_eq!(results["build"], bedding::BUILD);
+    assert!(md.contains(&format!("(build {})", bedding::BUILD)), "{md}");
     assert_eq!(results["targets"][0]["collect"]["rollouts"], 48);
     assert!(results["targets"][0]["model"].is_object());
     assert_eq!(

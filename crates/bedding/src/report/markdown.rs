@@ -71,9 +71,10 @@ pub fn results_markdown(
         };
     let _ = writeln!(
         md,
-        "bedding {}, seed {}, configuration {} (FNV-1a {}), blanket {} x {} vertices, {} substeps per 10 ms step. \
-         Evaluation poses are seeded; the model, the random floor and the oracle see the same poses.\n",
+        "bedding {} (build {}), seed {}, configuration {} (FNV-1a {}), blanket {} x {} vertices, {} substeps per \
+         10 ms step. Evaluation poses are seeded; the model, the random floor and the oracle see the same poses.\n",
         env!("CARGO_PKG_VERSION"),
+        crate::BUILD,
         config.seed,
         if default_config {
             "the defaults"
