@@ -87,6 +87,10 @@ pub struct EvalStats {
     pub std_reward: f64,
     /// Diverged rollouts.
     pub diverged: u32,
+    /// Episodes whose grasp point had no blanket vertex within reach (a clipped grasp lifts nothing).
+    pub clipped: u32,
+    /// Mean target points uncovered per episode (true positives).
+    pub mean_tp: f64,
     /// Rollouts simulated.
     pub rollouts: u64,
 }
@@ -101,6 +105,8 @@ impl EvalStats {
             mean_reward: s.mean_reward,
             std_reward: s.std_reward,
             diverged: s.diverged,
+            clipped: s.clipped,
+            mean_tp: s.mean_tp,
             rollouts: s.rollouts,
         }
     }
@@ -229,6 +235,8 @@ pub(crate) mod fixtures {
             mean_reward: reward,
             std_reward: 1.0,
             diverged: 0,
+            clipped: 0,
+            mean_tp: 100.0 * f1,
             rollouts: 10,
         }
     }

@@ -12,7 +12,7 @@ use crate::pipeline::paper::{
     PAPER_COLLECT_ROLLOUTS, PAPER_EPISODES, PAPER_PPO_ROLLOUTS, paper_ppo_row, paper_row,
 };
 use crate::pipeline::results::{EvalStats, TargetResult, ppo_of, supervised_of};
-use crate::report::notes::{SHORTFALL_F1, ppo_shortfall_note, shortfall_note};
+use crate::report::notes::{ppo_shortfall_note, shortfall_note};
 
 /// The F1 cell of an evaluation: its mean F1 to two places, `-` without one.
 pub fn f1_cell(e: &Option<EvalStats>) -> String {
@@ -441,19 +441,22 @@ pub fn results_markdown(
     );
     let notes: Vec<String> = results
         .iter()
-        .flat_map(|r| {
-            std::iter::once(shortfall_note(r, budget))
-                .chain(r.ppo.iter().map(|p| ppo_shortfall_note(r, p, budget)))
-        })
+        .flat_map(|r| [shortfall_note(r, budget), ppo_shortfall_note(r, budget)])
         .flatten()
         .collect();
     let _ = writeln!(md, "## Where we fall short of the paper\n");
     if notes.is_empty() {
         let _ = writeln!(
             md,
-            "Every policy on every target is within {SHORTFALL_F1} F1 of the paper (or above it).\n"
+            "On every target the best supervised policy meets or beats the paper's CMA-ES cell and the best PPO \
+             policy the paper's PPO cell.\n"
         );
     } else {
+        let _ = writeln!(
+            md,
+            "One note per target and pipeline whose best policy (over the paper protocol and the presets) is below \
+             the paper's cell, with what was measured.\n"
+        );
         for n in notes {
             let _ = writeln!(md, "{n}");
         }
@@ -582,7 +585,7 @@ mod tests {
             "| upper-body | paper | 1 | 32 | 0 | 20.0 | 1.0 | 1.0 |",
             "| left-arm | paper | 1 | 32 | 0 | no model: policy diverged | 1.0 | 1.0 |",
             "| target | collect | train | eval (3 conditions) | PPO train (all presets) | PPO eval (all presets, 3 conditions) |",
-            "- **upper-body, PPO tuned**: F1 0.50 against the paper's PPO 0.96",
+            "- **upper-body, PPO**: best F1 0.50 (tuned) against the paper's PPO 0.96, short by 0.46.",
             "[PPO tuned original](upper-body/eval-ppo-tuned-original.png)",
         ] {
             assert!(md.contains(row), "lacks {row:?}:\n{md}");

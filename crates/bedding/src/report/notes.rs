@@ -1,126 +1,193 @@
-//! The notes under RESULTS.md's table: why a target falls short of the paper, from what was measured (data
-//! count, pose coverage, the PPO budget, the oracle).
+//! The notes under RESULTS.md's table: why a target's best policy of a pipeline falls short of the paper's cell
+//! (any shortfall, however small), from what was measured: the data count, every variant tried with its F1, the
+//! PPO budget and last training batch, clipped grasps and uncovered points, and the oracle.
 
 use crate::pipeline::budget::Budget;
 use crate::pipeline::paper::{PAPER_PPO_ROLLOUTS, paper_ppo_row, paper_row};
-use crate::pipeline::results::{PpoResult, TargetResult};
+use crate::pipeline::results::{EvalStats, PpoResult, TargetResult};
 
-/// F1 shortfall against the paper below which a target gets no explanatory note.
-pub const SHORTFALL_F1: f64 = 0.05;
+/// Whether an F1 meets a paper cell as the table shows both: to two decimal places (the paper's precision).
+fn meets(f1: f64, paper_f1: f64) -> bool {
+    (f1 * 100.0).round() >= (paper_f1 * 100.0).round()
+}
 
-/// Why a target's PPO policy falls short of the paper's PPO: its training budget against the paper's, what the
-/// last training batch reached, and the oracle (whether the task itself is solvable here).
-pub fn ppo_shortfall_note(r: &TargetResult, p: &PpoResult, budget: &Budget) -> Option<String> {
+/// The oracle's verdict: whether the data's own ceiling on these poses lies below the paper's cell.
+fn oracle_clause(
+    r: &TargetResult,
+    paper_f1: f64,
+    budget: &Budget,
+    best: f64,
+    learner: &str,
+) -> String {
+    let o = &r.oracle;
+    let measured = format!(
+        "the oracle (CMA-ES on each evaluation pose itself, {} episodes of at most {} rollouts) reaches F1 {:.2}",
+        o.episodes, budget.oracle_rollouts, o.mean_f1
+    );
+    if o.mean_f1 < paper_f1 {
+        format!(
+            "{measured}, below the paper's cell: the task as simulated here (cloth, grasp, reward) is harder on \
+             these poses than the paper's, and no {learner} policy trained in it can be expected to reach the cell"
+        )
+    } else {
+        format!(
+            "{measured}, {:.2} above the best policy: the task is solvable on these poses, and the gap lies between \
+             what a search finds per pose and what one {learner} policy generalises over poses",
+            o.mean_f1 - best
+        )
+    }
+}
+
+/// One evaluation's measured facts: F1, reward, clipped grasps and uncovered target points.
+fn eval_facts(e: &EvalStats) -> String {
+    let mut facts = format!(
+        "F1 {:.2}, reward {:.1}, {} of {} grasps clipped, {:.0} target points uncovered per episode",
+        e.mean_f1, e.mean_reward, e.clipped, e.episodes, e.mean_tp
+    );
+    if e.mean_tp < 1.0 {
+        facts += " (it uncovers nothing: a collapsed policy)";
+    }
+    facts
+}
+
+/// Why a target's best PPO policy falls short of the paper's PPO cell: per preset its evaluation, its training
+/// budget against the paper's and its last training batch, then the oracle (whether the task is solvable here).
+pub fn ppo_shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
     let (paper_f1, _, _) = paper_ppo_row(r.target)?;
-    let ours = p.original.as_ref().map(|e| e.mean_f1);
-    if ours.is_some_and(|f| f >= paper_f1 - SHORTFALL_F1) {
+    let best = r
+        .ppo
+        .iter()
+        .filter_map(|p| p.original.as_ref().map(|e| (e.mean_f1, p.preset)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    if r.ppo.is_empty() || best.is_some_and(|(f, _)| meets(f, paper_f1)) {
         return None;
     }
-    let mut why = Vec::new();
-    if let Some(e) = &p.train_error {
-        why.push(format!("no PPO policy was trained ({e})"));
-    }
-    let share = 100.0 * p.rollouts as f64 / PAPER_PPO_ROLLOUTS as f64;
-    if p.rollouts < PAPER_PPO_ROLLOUTS {
-        why.push(format!(
-            "it trained on {} rollouts ({} x {} per iteration), {share:.1} % of the paper's {PAPER_PPO_ROLLOUTS}: PPO learns \
-             from its own samples, so a cut budget leaves it near its initial policy; more --ppo-rollouts would close \
-             this part",
-            p.rollouts,
-            p.iterations,
-            p.rollouts / p.iterations.max(1) as u64
-        ));
-    } else {
-        why.push(format!(
-            "it trained on the paper's budget ({} rollouts in {} iterations), so the gap is not the budget's",
-            p.rollouts, p.iterations
-        ));
-    }
-    if let Some(m) = p.final_batch_reward {
-        why.push(format!(
-            "its last training batch (sampled actions) averaged reward {m:.1}"
-        ));
-    }
-    if r.oracle.mean_f1 < paper_f1 - SHORTFALL_F1 {
-        why.push(format!(
-            "even the per-pose CMA-ES oracle reaches only F1 {:.2} here, so the simulated task itself is harder than \
-             in the paper's PyBullet scene and no policy can close the whole gap",
-            r.oracle.mean_f1
-        ));
-    } else {
-        why.push(format!(
-            "the oracle reaches F1 {:.2}, so the task is solvable here and the gap is the PPO policy's",
-            r.oracle.mean_f1
-        ));
-    }
+    let presets: Vec<String> = r.ppo.iter().map(ppo_preset_facts).collect();
+    let mut why = vec![presets.join("; ")];
+    why.push(oracle_clause(
+        r,
+        paper_f1,
+        budget,
+        best.map_or(0.0, |b| b.0),
+        "PPO",
+    ));
     if budget.quick {
         why.push("this is a smoke-run budget".into());
     }
     Some(format!(
-        "- **{}, PPO {}**: F1 {} against the paper's PPO {paper_f1:.2}: {}.",
+        "- **{}, PPO**: best {} against the paper's PPO {paper_f1:.2}{}. {}.",
         r.target,
-        p.preset,
-        ours.map_or("-".into(), |f| format!("{f:.2}")),
-        why.join("; ")
+        best.map_or("-".into(), |(f, p)| format!("F1 {f:.2} ({p})")),
+        best.map_or(String::new(), |(f, _)| format!(
+            ", short by {:.2}",
+            paper_f1 - f
+        )),
+        why.join(". ")
     ))
 }
 
-/// Why a target falls short of the paper, from what was measured (data count, pose coverage, the oracle).
+/// One PPO preset's measured facts for [`ppo_shortfall_note`].
+fn ppo_preset_facts(p: &PpoResult) -> String {
+    let share = 100.0 * p.rollouts as f64 / PAPER_PPO_ROLLOUTS as f64;
+    let mut facts = match (&p.original, &p.train_error) {
+        (_, Some(e)) => format!("preset {}: no policy was trained ({e})", p.preset),
+        (Some(e), None) => format!("preset {}: {}", p.preset, eval_facts(e)),
+        (None, None) => format!("preset {}: not evaluated", p.preset),
+    };
+    facts += &format!(
+        ", trained on {} rollouts ({} x {} per iteration, {share:.1} % of the paper's {PAPER_PPO_ROLLOUTS})",
+        p.rollouts,
+        p.iterations,
+        p.rollouts / p.iterations.max(1) as u64
+    );
+    if let Some(m) = p.final_batch_reward {
+        facts += &format!(", its last training batch (sampled actions) averaging reward {m:.1}");
+    }
+    facts
+}
+
+/// Why a target's best supervised policy (the paper's protocol or a preset on the same data) falls short of the
+/// paper's cell: the data (rollouts, poses, pairs), every variant tried with its F1, and the oracle.
 pub fn shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
     let (paper_f1, _, _) = paper_row(r.target)?;
-    let ours = r.original.as_ref().map(|e| e.mean_f1);
-    if ours.is_some_and(|f| f >= paper_f1 - SHORTFALL_F1) {
+    let mut tried: Vec<(String, Option<f64>)> = vec![(
+        "paper protocol".into(),
+        r.original.as_ref().map(|e| e.mean_f1),
+    )];
+    for p in &r.supervised_presets {
+        tried.push((
+            format!("{} preset", p.preset),
+            p.original.as_ref().map(|e| e.mean_f1),
+        ));
+    }
+    let best = tried
+        .iter()
+        .filter_map(|(name, f)| f.map(|f| (f, name.clone())))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    if best.as_ref().is_some_and(|(f, _)| meets(*f, paper_f1)) {
         return None;
     }
-    let mut why = Vec::new();
+    let c = &r.collect;
+    let mut why = vec![format!(
+        "data: {} rollouts on {} poses, {:.0} % of the poses reached reward {}, {} rollouts above the training \
+         filter {}",
+        c.rollouts,
+        c.poses,
+        100.0 * c.solved_fraction,
+        c.reward_threshold,
+        c.pairs_above_filter,
+        budget.min_reward
+    )];
     match (&r.model, &r.train_error) {
-        (None, Some(e)) => why.push(format!(
-            "no policy was trained ({e}): {} of {} rollouts scored above {}",
-            r.collect.pairs_above_filter, r.collect.rollouts, budget.min_reward
-        )),
+        (None, Some(e)) => why.push(format!("the paper protocol trained no policy ({e})")),
         (Some(m), _) => why.push(format!(
-            "the policy learned from {} pairs on {} poses{} ({} rollouts collected, {:.0} % of {} poses reached {})",
+            "the paper protocol learned from {} pairs on {} poses{}",
             m.pairs_train,
             m.poses_train,
             if r.fallback.is_some() {
-                ", the best action of each pose, as too few rollouts passed the reward filter"
+                " (the best action of each pose, as too few rollouts passed the filter)"
             } else {
                 ""
-            },
-            r.collect.rollouts,
-            100.0 * r.collect.solved_fraction,
-            r.collect.poses,
-            r.collect.reward_threshold
+            }
         )),
         (None, None) => {}
     }
-    for p in &r.supervised_presets {
-        match &p.original {
-            Some(e) => why.push(format!(
-                "the {} preset on the same data reaches F1 {:.2}",
-                p.preset, e.mean_f1
-            )),
-            None => why.push(format!("the {} preset trained no model", p.preset)),
-        }
-    }
-    if r.oracle.mean_f1 < paper_f1 - SHORTFALL_F1 {
+    let cells: Vec<String> = tried
+        .iter()
+        .map(|(name, f)| match f {
+            Some(f) => format!("{name} {f:.2}"),
+            None => format!("{name} no model"),
+        })
+        .collect();
+    why.push(format!(
+        "tried on the same data: {} (variants measured outside `reproduce`: docs/NETWORKS.md section 4.1)",
+        cells.join(", ")
+    ));
+    if let Some(e) = &r.original {
         why.push(format!(
-            "even the per-pose CMA-ES oracle reaches only F1 {:.2} here ({} episodes, at most {} rollouts each), so the simulated task itself (cloth physics, grasp, reward) is harder than in the paper's PyBullet scene: no policy trained on this data can close the gap; the physics is what would have to change",
-            r.oracle.mean_f1, r.oracle.episodes, budget.oracle_rollouts
-        ));
-    } else {
-        why.push(format!(
-            "the oracle reaches F1 {:.2}, so the task is solvable here and the gap is the supervised policy's: more collection rollouts (pose coverage) and more pairs above the filter would close it",
-            r.oracle.mean_f1
+            "the paper protocol's evaluation: {}",
+            eval_facts(e)
         ));
     }
+    why.push(oracle_clause(
+        r,
+        paper_f1,
+        budget,
+        best.as_ref().map_or(0.0, |b| b.0),
+        "supervised",
+    ));
     if budget.quick {
         why.push("this is a smoke-run budget".into());
     }
     Some(format!(
-        "- **{}, supervised**: F1 {} against the paper's {paper_f1:.2}: {}.",
+        "- **{}, supervised**: best {} against the paper's {paper_f1:.2}{}. {}.",
         r.target,
-        ours.map_or("-".into(), |f| format!("{f:.2}")),
+        best.as_ref()
+            .map_or("-".into(), |(f, name)| format!("F1 {f:.2} ({name})")),
+        best.as_ref().map_or(String::new(), |(f, _)| format!(
+            ", short by {:.2}",
+            paper_f1 - f
+        )),
         why.join("; ")
     ))
 }
@@ -133,75 +200,99 @@ mod tests {
     use crate::pipeline::results::fixtures::{result, stats};
     use human::Target;
 
-    #[test]
-    fn shortfall_notes_blame_the_task_when_the_oracle_also_falls_short() {
-        let budget = Budget::new(&BudgetRequest::default(), &CollectConfig::default()).unwrap();
-        // Within 0.05 of the paper (0.96): no note.
-        assert!(shortfall_note(&result(Target::UpperBody, Some(0.93), 0.98), &budget).is_none());
-        let policy_gap =
-            shortfall_note(&result(Target::LowerLegs, Some(0.5), 0.99), &budget).unwrap();
-        assert!(
-            policy_gap.contains("the gap is the supervised policy's"),
-            "{policy_gap}"
-        );
-        assert!(
-            policy_gap.contains("the all-poses preset on the same data reaches F1 0.51"),
-            "{policy_gap}"
-        );
-        let task_gap =
-            shortfall_note(&result(Target::RightLowerLeg, Some(0.3), 0.4), &budget).unwrap();
-        assert!(
-            task_gap.contains("even the per-pose CMA-ES oracle"),
-            "{task_gap}"
-        );
-        let no_model = shortfall_note(&result(Target::LeftArm, None, 0.3), &budget).unwrap();
-        assert!(no_model.contains("no policy was trained"), "{no_model}");
-        // Targets outside the paper's table get no comparison.
-        assert!(shortfall_note(&result(Target::RightArm, Some(0.1), 0.1), &budget).is_none());
+    fn budget() -> Budget {
+        Budget::new(&BudgetRequest::default(), &CollectConfig::default()).unwrap()
     }
 
     #[test]
-    fn ppo_shortfall_notes_name_the_budget_the_oracle_and_a_failed_training() {
-        let budget = Budget::new(&BudgetRequest::default(), &CollectConfig::default()).unwrap();
+    fn a_supervised_note_appears_for_any_shortfall_of_the_best_variant() {
+        // Upper-body's paper cell is 0.96: the protocol 0.96 and the all-poses preset 0.97 meet it, so no note.
+        assert!(shortfall_note(&result(Target::UpperBody, Some(0.96), 0.98), &budget()).is_none());
+        // 0.93 and 0.94: short by 0.02, which gets a note naming the best variant.
+        let note = shortfall_note(&result(Target::UpperBody, Some(0.93), 0.98), &budget()).unwrap();
+        assert!(
+            note.starts_with(
+                "- **upper-body, supervised**: best F1 0.94 (all-poses preset) against the paper's 0.96, short by 0.02."
+            ),
+            "{note}"
+        );
+        assert!(note.contains("data: 150 rollouts on 5 poses, 40 % of the poses reached reward 95, 12 rollouts above the training filter 90"), "{note}");
+        assert!(
+            note.contains("tried on the same data: paper protocol 0.93, all-poses preset 0.94"),
+            "{note}"
+        );
+        assert!(
+            note.contains("0 of 10 grasps clipped, 93 target points uncovered per episode"),
+            "{note}"
+        );
+        assert!(
+            note.contains("reaches F1 0.98, 0.04 above the best policy"),
+            "{note}"
+        );
+        // Targets outside the paper's table get no comparison.
+        assert!(shortfall_note(&result(Target::RightArm, Some(0.1), 0.1), &budget()).is_none());
+    }
+
+    #[test]
+    fn a_supervised_note_blames_the_task_when_the_oracle_is_below_the_paper() {
+        let note =
+            shortfall_note(&result(Target::RightLowerLeg, Some(0.3), 0.4), &budget()).unwrap();
+        assert!(
+            note.contains("reaches F1 0.40, below the paper's cell"),
+            "{note}"
+        );
+        let no_model = shortfall_note(&result(Target::LeftArm, None, 0.3), &budget()).unwrap();
+        assert!(
+            no_model.contains("the paper protocol trained no policy (too few pairs)"),
+            "{no_model}"
+        );
+        assert!(no_model.contains("paper protocol no model"), "{no_model}");
+    }
+
+    #[test]
+    fn a_ppo_note_covers_the_best_preset_and_names_each_presets_measurements() {
         let r = result(Target::LowerLegs, Some(0.9), 0.99);
-        // Tuned reaches 0.5 against the paper's PPO 0.86 on 32 of 5000 rollouts, and the oracle solves the task.
-        let note = ppo_shortfall_note(&r, &r.ppo[1], &budget).unwrap();
+        // Paper preset 0.40, tuned 0.50 against the paper's PPO 0.86 on 32 of 5000 rollouts.
+        let note = ppo_shortfall_note(&r, &budget()).unwrap();
         assert!(
-            note.starts_with("- **lower-legs, PPO tuned**: F1 0.50 against the paper's PPO 0.86"),
+            note.starts_with("- **lower-legs, PPO**: best F1 0.50 (tuned) against the paper's PPO 0.86, short by 0.36."),
             "{note}"
         );
         assert!(
-            note.contains("32 rollouts (1 x 32 per iteration), 0.6 % of the paper's 5000"),
+            note.contains("preset paper: F1 0.40, reward 30.0"),
             "{note}"
         );
-        assert!(note.contains("the gap is the PPO policy's"), "{note}");
+        assert!(
+            note.contains(
+                "trained on 32 rollouts (1 x 32 per iteration, 0.6 % of the paper's 5000)"
+            ),
+            "{note}"
+        );
+        assert!(
+            note.contains("last training batch (sampled actions) averaging reward 20.0"),
+            "{note}"
+        );
         assert!(!note.contains("smoke-run"), "{note}");
-        // Within 0.05 of the paper's PPO: no note.
-        let close = PpoResult {
-            original: Some(stats(0.83, 70.0)),
-            ..r.ppo[1].clone()
-        };
-        assert!(ppo_shortfall_note(&r, &close, &budget).is_none());
-        let hard = result(Target::RightLowerLeg, Some(0.3), 0.4);
-        let note = ppo_shortfall_note(&hard, &hard.ppo[1], &budget).unwrap();
+        // A preset at the paper's cell: no note for the target.
+        let mut met = r.clone();
+        met.ppo[1].original = Some(stats(0.86, 70.0));
+        assert!(ppo_shortfall_note(&met, &budget()).is_none());
+        // A collapsed preset says so from its uncovered points.
+        let mut collapsed = r.clone();
+        collapsed.ppo[0].original = Some(stats(0.0, 0.0));
+        let note = ppo_shortfall_note(&collapsed, &budget()).unwrap();
         assert!(
-            note.contains("even the per-pose CMA-ES oracle reaches only F1 0.40"),
+            note.contains(
+                "0 target points uncovered per episode (it uncovers nothing: a collapsed policy)"
+            ),
             "{note}"
         );
-        let failed = result(Target::LeftArm, None, 0.3);
-        let note = ppo_shortfall_note(&failed, &failed.ppo[0], &budget).unwrap();
-        assert!(note.contains("F1 - against the paper's PPO 0.35"), "{note}");
+        let failed = result(Target::RightLowerLeg, None, 0.3);
+        let note = ppo_shortfall_note(&failed, &budget()).unwrap();
         assert!(
-            note.contains("no PPO policy was trained (policy diverged)"),
+            note.contains("preset paper: no policy was trained (policy diverged)"),
             "{note}"
         );
-        assert!(
-            ppo_shortfall_note(
-                &result(Target::RightArm, Some(0.1), 0.1),
-                &r.ppo[1],
-                &budget
-            )
-            .is_none()
-        );
+        assert!(ppo_shortfall_note(&result(Target::RightArm, Some(0.1), 0.1), &budget()).is_none());
     }
 }
