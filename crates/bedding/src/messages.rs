@@ -88,6 +88,9 @@ pub fn ppo_job_error(e: PpoJobError) -> anyhow::Error {
         PpoJobError::Resume(ResumeError::OtherSimulator) => anyhow!(
             "--resume: the checkpoint was made with another simulator configuration (--config)"
         ),
+        PpoJobError::Resume(e @ ResumeError::OtherActionSpace { .. }) => {
+            anyhow!("--resume: {e} (--action-space)")
+        }
         PpoJobError::Resume(e) => anyhow!("--resume: {e}"),
         PpoJobError::Other(e) => e,
     }

@@ -1,7 +1,9 @@
 //! PPO model files: the actor of a [`Ppo`] run as one `.safetensors` file (tensors `actor.{0,2,4}.{weight,bias}`
 //! `[out, in]`, plus `actor.log_std` for a free log-std) with [`PpoModelMetadata`] JSON in the header's
-//! `__metadata__` map under [`METADATA_KEY`](crate::model_codec::METADATA_KEY), through the one codec ([`crate::model_codec`]). No I/O: the caller
-//! reads and writes the bytes.
+//! `__metadata__` map under [`METADATA_KEY`](crate::model_codec::METADATA_KEY), through the one codec
+//! ([`crate::model_codec`]). The actor is as wide as the recorded action space's dimension d (the output layer
+//! `[2d, 50]` with a state-dependent log-std, `[d, 50]` and `actor.log_std` `[d]` with a free one); a file whose
+//! tensors have another width is refused. No I/O: the caller reads and writes the bytes.
 
 use human::Target;
 use policy::ppo::{Actor, Ppo, PpoConfig, PpoError, Preset};
@@ -57,17 +59,24 @@ pub struct PpoModel {
 }
 
 impl PpoModel {
-    /// The model of a run's current actor.
-    pub fn from_run(run: &Ppo, target: Target, preset: Option<Preset>) -> PpoModel {
+    /// The model of a run's current actor, whose actions are of `space`; an error when the actor is not as wide
+    /// as the space's dimension.
+    pub fn from_run(
+        run: &Ppo,
+        target: Target,
+        space: ActionSpace,
+        preset: Option<Preset>,
+    ) -> Result<PpoModel, PpoError> {
+        check_width(run.action_dim(), space)?;
         let last = run.log().last();
-        PpoModel {
+        Ok(PpoModel {
             actor: run.actor().clone(),
             metadata: PpoModelMetadata {
                 format: PPO_MODEL_FORMAT.into(),
                 format_version: PPO_MODEL_FORMAT_VERSION,
                 bedding_version: env!("CARGO_PKG_VERSION").into(),
                 target,
-                action_space: ActionSpace::Pull,
+                action_space: space,
                 preset,
                 config: run.config().clone(),
                 seed: run.seed(),
@@ -76,7 +85,7 @@ impl PpoModel {
                 final_mean_reward: last.map(|l| l.mean_reward),
                 final_mean_f1: last.and_then(|l| l.mean_f1),
             },
-        }
+        })
     }
 
     /// The actor.
@@ -137,16 +146,15 @@ impl PpoModel {
             )));
         }
         metadata.config.validate()?;
-        if metadata.action_space.dim() != policy::ACTION_DIM {
-            return Err(PpoError::Format(format!(
-                "the actor has {} outputs; action space {} needs {}",
-                policy::ACTION_DIM,
-                metadata.action_space,
-                metadata.action_space.dim()
-            )));
-        }
         let map = container.all_tensors().map_err(format_error)?;
-        let actor = Actor::from_named(metadata.config.log_std, metadata.config.squash, &map)?;
+        let space = metadata.action_space;
+        let actor = Actor::from_named(
+            metadata.config.log_std,
+            metadata.config.squash,
+            space.dim(),
+            &map,
+        )
+        .map_err(|e| PpoError::Format(format!("action space {space}: {e}")))?;
         Ok(PpoModel { actor, metadata })
     }
 
@@ -154,6 +162,17 @@ impl PpoModel {
     pub fn is_ppo_file(bytes: &[u8]) -> bool {
         crate::model_codec::metadata_format(bytes).as_deref() == Some(PPO_MODEL_FORMAT)
     }
+}
+
+/// Refuses an actor of `action_dim` outputs for actions of `space`.
+fn check_width(action_dim: usize, space: ActionSpace) -> Result<(), PpoError> {
+    if action_dim != space.dim() {
+        return Err(PpoError::Format(format!(
+            "the actor has {action_dim} outputs; action space {space} needs {}",
+            space.dim()
+        )));
+    }
+    Ok(())
 }
 
 fn format_error(e: CodecError) -> PpoError {

@@ -31,7 +31,7 @@ impl Bandit {
                 .tanh()
         })
     }
-    fn clean_reward(&self, s: &[f32; OBS_DIM], a: [f32; 4]) -> f64 {
+    fn clean_reward(&self, s: &[f32; OBS_DIM], a: &[f32]) -> f64 {
         let opt = self.optimum(s);
         let d2: f64 = (0..4).map(|j| ((a[j] - opt[j]) as f64).powi(2)).sum();
         let g = (((a[0] - a[2]) as f64).powi(2) + ((a[1] - a[3]) as f64).powi(2)).sqrt();
@@ -52,7 +52,7 @@ impl Episodes for Bandit {
         let s = self.context(index);
         Ok(((s, index), s))
     }
-    fn step(&self, (s, index): &Self::Context, a: [f32; 4]) -> Result<StepOutcome, String> {
+    fn step(&self, (s, index): &Self::Context, a: &[f32]) -> Result<StepOutcome, String> {
         let mut r = self.clean_reward(s, a);
         if self.noise {
             let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0xabcdef);
@@ -71,7 +71,7 @@ fn deterministic_score(run: &Ppo, bandit: &Bandit) -> f64 {
     let contexts: Vec<[f32; OBS_DIM]> = (0..2000).map(|k| held_out.context(k)).collect();
     let total: f64 = contexts
         .iter()
-        .map(|s| bandit.clean_reward(s, run.actor().mean_action(s).unwrap()))
+        .map(|s| bandit.clean_reward(s, &run.actor().mean_action(s).unwrap()))
         .sum();
     total / contexts.len() as f64
 }
@@ -79,9 +79,9 @@ fn deterministic_score(run: &Ppo, bandit: &Bandit) -> f64 {
 #[test]
 fn tuned_preset_gets_within_five_percent_of_the_bandit_optimum_in_5000_rollouts() {
     let bandit = Bandit::new(7, true);
-    let mut run = Ppo::new(PpoConfig::preset(Preset::Tuned), 1).unwrap();
+    let mut run = Ppo::new(PpoConfig::preset(Preset::Tuned), 1, 4).unwrap();
     let zero: f64 = (0..2000)
-        .map(|k| bandit.clean_reward(&Bandit::new(999, false).context(k), [0.0; 4]))
+        .map(|k| bandit.clean_reward(&Bandit::new(999, false).context(k), &[0.0; 4]))
         .sum::<f64>()
         / 2000.0;
     let t0 = std::time::Instant::now();
@@ -123,7 +123,7 @@ fn training_is_bit_identical_for_any_thread_count_and_across_a_resume() {
                 .build()
                 .unwrap();
             pool.install(|| {
-                let mut run = Ppo::new(small(preset), 11).unwrap();
+                let mut run = Ppo::new(small(preset), 11, 4).unwrap();
                 for _ in 0..3 {
                     run.iterate(&bandit).unwrap();
                 }
@@ -133,7 +133,7 @@ fn training_is_bit_identical_for_any_thread_count_and_across_a_resume() {
         let one = run_in(1);
         assert_eq!(one, run_in(3), "{preset}: thread count changed the result");
         // Stop after one iteration, write the checkpoint as JSON, read it back, continue.
-        let mut first = Ppo::new(small(preset), 11).unwrap();
+        let mut first = Ppo::new(small(preset), 11, 4).unwrap();
         first.iterate(&bandit).unwrap();
         let text = serde_json::to_string(&first.checkpoint().unwrap()).unwrap();
         let mut resumed = Ppo::from_checkpoint(serde_json::from_str(&text).unwrap()).unwrap();
@@ -162,7 +162,7 @@ fn training_is_bit_identical_for_any_thread_count_and_across_a_resume() {
 }
 
 fn run_in_seed(preset: Preset, seed: u64, bandit: &Bandit) -> policy::ppo::Checkpoint {
-    let mut run = Ppo::new(small(preset), seed).unwrap();
+    let mut run = Ppo::new(small(preset), seed, 4).unwrap();
     for _ in 0..3 {
         run.iterate(bandit).unwrap();
     }
@@ -173,7 +173,7 @@ fn run_in_seed(preset: Preset, seed: u64, bandit: &Bandit) -> policy::ppo::Check
 fn the_kl_coefficient_follows_the_adaptive_rule_each_iteration() {
     let bandit = Bandit::new(4, true);
     let config = small(Preset::Paper);
-    let mut run = Ppo::new(config.clone(), 2).unwrap();
+    let mut run = Ppo::new(config.clone(), 2, 4).unwrap();
     let mut beta = config.kl_coeff;
     let mut moved = 0;
     for _ in 0..6 {

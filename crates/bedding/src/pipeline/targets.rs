@@ -57,12 +57,13 @@ pub fn run_ppo(
     let iterations = ppo_iterations(budget.ppo_rollouts, preset)
         .context("--ppo-rollouts: too many iterations")?;
     let rollouts = iterations as u64 * ppo_config.rollouts_per_iteration as u64;
-    // A checkpoint of the same run (target, preset, seed, physics) and at most this budget is resumed: a
-    // finished one only rewrites the same model, an interrupted or smaller one continues bit-identically.
+    // A checkpoint of the same run (target, preset, seed, action space, physics) and at most this budget is
+    // resumed: a finished one only rewrites the same model, an interrupted or smaller one continues
+    // bit-identically.
     let ckpt = checkpoint_path(&model_path);
-    let task_json = serde_json::to_string(&config.task())?;
+    let task = config.task();
     let resume_from = if ckpt.exists() {
-        match read_checkpoint(&ckpt, target, preset, &ppo_config, config.seed, &task_json) {
+        match read_checkpoint(&ckpt, target, preset, &ppo_config, config.seed, &task) {
             Ok(c) if c.iteration <= iterations => Some(c.iteration),
             Ok(c) => {
                 progress(PipelineEvent::PpoCheckpointTooLong {
@@ -97,7 +98,7 @@ pub fn run_ppo(
         preset,
         config: ppo_config.clone(),
         seed: config.seed,
-        task: config.task(),
+        task,
         rollouts,
         checkpoint_every: PPO_CHECKPOINT_EVERY,
         out: model_path.clone(),

@@ -2,9 +2,12 @@
 //! per-iteration CSV log, a checkpoint every K iterations and at a stop, and the actor written as a `bedding-ppo`
 //! model at the end.
 //!
+//! The actor acts in the configuration's action space (`rollout.action_space`, docs/ACTIONS.md): it is as wide as
+//! the space's dimension, and the model records the space.
+//!
 //! The resume rule: a checkpoint beside the model ([`checkpoint_path`]) continues only a run of the same target,
-//! preset, PPO settings, seed and simulator configuration ([`read_checkpoint`]); the continued run is
-//! bit-identical to an uninterrupted one.
+//! preset, PPO settings, seed, action space and simulator configuration ([`read_checkpoint`]); the continued run
+//! is bit-identical to an uninterrupted one.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -12,10 +15,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use human::Target;
 use policy::ppo::{
-    ACT_DIM, Checkpoint, Episodes, IterationLog, OBS_DIM, Ppo, PpoConfig, Preset, StepOutcome,
+    Checkpoint, Episodes, IterationLog, OBS_DIM, Ppo, PpoConfig, Preset, StepOutcome,
 };
 use serde::{Deserialize, Serialize};
-use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
+use task::{Action, ActionSpace, Scene, SceneSpec, TaskConfig, rollout};
 
 use crate::canonical::canonical;
 use crate::config::Config;
@@ -28,7 +31,7 @@ use crate::stop::StopToken;
 pub const PPO_POSE_SALT: u64 = 0x7070_6f20_706f_7365;
 
 /// The bedding task: episode `index` is a fresh random pose with scene seed
-/// `pose_seed(seed ^ PPO_POSE_SALT, index)`.
+/// `pose_seed(seed ^ PPO_POSE_SALT, index)`; the actions are of the task's `rollout.action_space`.
 #[derive(Clone, Debug)]
 pub struct BeddingEpisodes {
     /// Simulator configuration.
@@ -54,8 +57,9 @@ impl Episodes for BeddingEpisodes {
         let obs = scene.observation.0;
         Ok((scene, obs))
     }
-    fn step(&self, scene: &Scene, action: [f32; ACT_DIM]) -> Result<StepOutcome, String> {
-        let action = Action::new(action).map_err(|e| e.to_string())?;
+    fn step(&self, scene: &Scene, action: &[f32]) -> Result<StepOutcome, String> {
+        let action =
+            Action::in_space(self.task.rollout.action_space, action).map_err(|e| e.to_string())?;
         let r = rollout(scene, &action);
         Ok(StepOutcome {
             reward: r.reward.total,
@@ -98,19 +102,29 @@ pub enum ResumeError {
     /// The checkpoint was made with another simulator configuration.
     #[error("the checkpoint was made with another simulator configuration")]
     OtherSimulator,
+    /// The checkpoint's actor acts in another action space.
+    #[error("the checkpoint is for action space {checkpoint}, not {requested}")]
+    OtherActionSpace {
+        /// The checkpoint's space.
+        checkpoint: ActionSpace,
+        /// The configured space.
+        requested: ActionSpace,
+    },
 }
 
 /// Reads the checkpoint `ckpt_file` and checks that it belongs to a run of this target, preset, PPO settings,
-/// seed and simulator configuration (`task_json`, the compact JSON of the [`TaskConfig`]), so that resuming it
-/// continues that run; the run state on success, else why it cannot be resumed.
+/// seed and simulator configuration (`task`, whose `rollout.action_space` the checkpoint's actor width must fit),
+/// so that resuming it continues that run; the run state on success, else why it cannot be resumed.
 pub fn read_checkpoint(
     ckpt_file: &Path,
     target: Target,
     preset: Preset,
     ppo_config: &PpoConfig,
     seed: u64,
-    task_json: &str,
+    task: &TaskConfig,
 ) -> Result<Checkpoint, ResumeError> {
+    let task_json = serde_json::to_string(task)
+        .map_err(|e| ResumeError::Unreadable(format!("serialising the task: {e}")))?;
     let text = std::fs::read_to_string(ckpt_file).map_err(|e| {
         ResumeError::Unreadable(format!(
             "cannot read checkpoint {}: {e}",
@@ -139,10 +153,41 @@ pub fn read_checkpoint(
             c.run.seed
         ));
     }
-    if !same_simulator(&c.task, task_json) {
+    let space = task.rollout.action_space;
+    let stored_space = stored_action_space(&c.task).ok_or_else(|| {
+        ResumeError::Unreadable(format!(
+            "{}: the simulator configuration names no known action space",
+            ckpt_file.display()
+        ))
+    })?;
+    if stored_space != space {
+        return Err(ResumeError::OtherActionSpace {
+            checkpoint: stored_space,
+            requested: space,
+        });
+    }
+    if c.run.action_dim != space.dim() {
+        return Err(ResumeError::Unreadable(format!(
+            "{}: the actor has {} outputs; action space {space} needs {}",
+            ckpt_file.display(),
+            c.run.action_dim,
+            space.dim()
+        )));
+    }
+    if !same_simulator(&c.task, &task_json) {
         return Err(ResumeError::OtherSimulator);
     }
     Ok(c.run)
+}
+
+/// The `rollout.action_space` of a stored task configuration (compact JSON), `pull` when it has none (written
+/// before action spaces existed); `None` when the JSON or the name is unreadable.
+fn stored_action_space(stored_json: &str) -> Option<ActionSpace> {
+    let v: serde_json::Value = serde_json::from_str(stored_json).ok()?;
+    match v.get("rollout").and_then(|r| r.get("action_space")) {
+        None => Some(ActionSpace::Pull),
+        Some(name) => serde_json::from_value(name.clone()).ok(),
+    }
 }
 
 /// Whether two task configurations (compact JSON) are the same simulator: equal canonical forms
@@ -188,13 +233,6 @@ impl PpoRequest {
     /// The job of this request over `config` (validated first); the PPO settings are validated by [`train_ppo`].
     pub fn into_job(self, mut config: Config) -> Result<PpoJob> {
         config.validate()?;
-        // The PPO actor is as wide as a pull (policy::ACTION_DIM); the other spaces are not trained by it yet.
-        if !config.rollout.action_space.is_pull() {
-            anyhow::bail!(
-                "--action-space: PPO trains pull actions only (its actor outputs 4 numbers), not {}",
-                config.rollout.action_space
-            );
-        }
         if let Some(t) = &self.target {
             config.target = crate::messages::parse_target(t)?;
         }
@@ -233,7 +271,7 @@ pub struct PpoJob {
     pub config: PpoConfig,
     /// The PPO seed (initialisation, noise, shuffles, training poses).
     pub seed: u64,
-    /// The simulator configuration.
+    /// The simulator configuration; its `rollout.action_space` is the space the actor acts in.
     pub task: TaskConfig,
     /// Rollouts to train on, rounded up to whole iterations.
     pub rollouts: u64,
@@ -306,6 +344,7 @@ pub fn train_ppo(
     let log_file = super::log_path(&job.out);
     let ckpt_file = checkpoint_path(&job.out);
     let task_json = serde_json::to_string(&job.task).context("serialising the task")?;
+    let space = job.task.rollout.action_space;
     let mut run = if job.resume {
         let c = read_checkpoint(
             &ckpt_file,
@@ -313,12 +352,12 @@ pub fn train_ppo(
             job.preset,
             &job.config,
             job.seed,
-            &task_json,
+            &job.task,
         )
         .map_err(PpoJobError::Resume)?;
         Ppo::from_checkpoint(c).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt_file.display()))?
     } else {
-        Ppo::new(job.config.clone(), job.seed).map_err(anyhow::Error::new)?
+        Ppo::new(job.config.clone(), job.seed, space.dim()).map_err(anyhow::Error::new)?
     };
     let env = BeddingEpisodes {
         task: job.task.clone(),
@@ -354,7 +393,8 @@ pub fn train_ppo(
         }
     }
     save(&run)?;
-    let model = PpoModel::from_run(&run, job.target, Some(job.preset));
+    let model = PpoModel::from_run(&run, job.target, space, Some(job.preset))
+        .map_err(anyhow::Error::new)?;
     crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
     Ok(PpoOutcome {
         run,

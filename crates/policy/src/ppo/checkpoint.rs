@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use serde::{Deserialize, Serialize};
 
 use super::adam::Moments;
-use super::config::{PpoConfig, PpoError};
+use super::config::{PpoConfig, PpoError, check_action_dim};
 use super::network::{Actor, Named, Tower};
 use super::stats::{RunningStats, exact_f64};
 use super::trainer::{IterationLog, Ppo};
@@ -20,6 +20,10 @@ pub struct Checkpoint {
     pub config: PpoConfig,
     /// The PPO seed.
     pub seed: u64,
+    /// Components of the actions (the actor's width). Left out of the file for the paper's 4 (a pull), so
+    /// checkpoints written before other widths existed read as 4 and pull checkpoints keep their bytes.
+    #[serde(default = "pull_width", skip_serializing_if = "is_pull_width")]
+    pub action_dim: usize,
     /// Iterations done.
     pub iteration: u32,
     /// Rollouts done.
@@ -41,6 +45,14 @@ pub struct Checkpoint {
 /// The `format` field of a checkpoint.
 pub const CHECKPOINT_FORMAT: &str = "bedding-ppo-checkpoint-1";
 
+fn pull_width() -> usize {
+    crate::ACTION_DIM
+}
+
+fn is_pull_width(d: &usize) -> bool {
+    *d == crate::ACTION_DIM
+}
+
 impl Ppo {
     /// The run's state, for a checkpoint.
     pub fn checkpoint(&self) -> Result<Checkpoint, PpoError> {
@@ -50,6 +62,7 @@ impl Ppo {
             format: CHECKPOINT_FORMAT.into(),
             config: self.config.clone(),
             seed: self.seed,
+            action_dim: self.actor.action_dim(),
             iteration: self.iteration,
             rollouts: self.rollouts,
             kl_coeff: self.kl_coeff,
@@ -70,9 +83,10 @@ impl Ppo {
             )));
         }
         c.config.validate()?;
+        check_action_dim(c.action_dim).map_err(|e| PpoError::Format(e.to_string()))?;
         let map: HashMap<String, (Vec<usize>, Vec<f32>)> =
             c.params.into_iter().map(|(n, s, v)| (n, (s, v))).collect();
-        let actor = Actor::from_named(c.config.log_std, c.config.squash, &map)?;
+        let actor = Actor::from_named(c.config.log_std, c.config.squash, c.action_dim, &map)?;
         let critic = Tower::from_named("critic", 1, &map)?;
         Ppo::assemble(
             c.config,

@@ -5,8 +5,6 @@ use serde::{Deserialize, Serialize};
 
 /// Width of the observation.
 pub const OBS_DIM: usize = crate::OBSERVATION_DIM;
-/// Width of the action (gx, gy, rx, ry, normalised).
-pub const ACT_DIM: usize = crate::ACTION_DIM;
 /// Width of each hidden layer (docs/REFERENCE.md §11: `fcnet_hiddens = [50, 50]`).
 pub const HIDDEN: usize = 50;
 /// Floor of the advantage standard deviation in the batch standardisation (RLlib's 1e-4, docs/NETWORKS.md §3.5).
@@ -16,13 +14,13 @@ pub const ADVANTAGE_STD_FLOOR: f64 = 1e-4;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LogStd {
-    /// Four extra outputs of the actor's last layer (RLlib `free_log_std = False`, the paper).
+    /// One extra output of the actor's last layer per action component (RLlib `free_log_std = False`, the paper).
     StateDependent,
-    /// A free, state-independent vector (CleanRL / SB3, docs/NETWORKS.md §3.6).
+    /// A free, state-independent vector, one entry per action component (CleanRL / SB3, docs/NETWORKS.md §3.6).
     Free,
 }
 
-/// How the Gaussian sample becomes an action in [-1, 1].
+/// How the Gaussian sample becomes an action in [-1, 1], applied to each component.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Squash {
@@ -226,6 +224,17 @@ impl PpoConfig {
         }
         Ok(())
     }
+}
+
+/// Rejects an actor without outputs: `action_dim` is the width of the action (the action space's dimension, 4
+/// for the paper's pull).
+pub(super) fn check_action_dim(action_dim: usize) -> Result<(), PpoError> {
+    if action_dim == 0 {
+        return Err(PpoError::InvalidConfig(
+            "the actor needs at least one action component".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// Why PPO failed.

@@ -2,13 +2,12 @@
 
 use candle_core::{D, Tensor};
 
-use super::config::ACT_DIM;
-
 /// ln(2π)/2, for the Gaussian log-density.
 pub(super) const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 
-/// A diagonal Gaussian of one observation: means and log-stds (pre-squash, normalised action units).
-pub type Gaussian = ([f32; ACT_DIM], [f32; ACT_DIM]);
+/// A diagonal Gaussian of one observation: means and log-stds (pre-squash, normalised action units), one of each
+/// per action component.
+pub type Gaussian = (Vec<f32>, Vec<f32>);
 
 /// Diagonal-Gaussian log-density of `u` (summed over the components):
 /// `−½ Σ ((u−μ)/σ)² − Σ log σ − (d/2) log 2π`.
@@ -37,7 +36,7 @@ pub fn tanh_gaussian_log_prob(u: &[f64], mean: &[f64], log_std: &[f64]) -> f64 {
     gaussian_log_prob(u, mean, log_std) - u.iter().map(|&u| log_one_minus_tanh_sq(u)).sum::<f64>()
 }
 
-/// Gaussian log-density of `u` rows `[n, 4]`, as `[n]`.
+/// Gaussian log-density of `u` rows `[n, d]`, as `[n]`.
 #[cfg(test)]
 pub(super) fn log_prob_tensor(
     u: &Tensor,
@@ -45,10 +44,11 @@ pub(super) fn log_prob_tensor(
     log_std: &Tensor,
 ) -> candle_core::Result<Tensor> {
     let z = ((u - mean)? * log_std.neg()?.exp()?)?;
-    // −½ z² − log σ − ½ log 2π, summed over the 4 components.
+    let d = mean.dim(D::Minus1)?;
+    // −½ z² − log σ − ½ log 2π, summed over the d components.
     ((z.sqr()? * -0.5)? - log_std)?
         .sum(D::Minus1)?
-        .affine(1.0, -(ACT_DIM as f64) * HALF_LN_2PI)
+        .affine(1.0, -(d as f64) * HALF_LN_2PI)
 }
 
 /// KL(old ‖ new) of diagonal Gaussians, `[n]`:

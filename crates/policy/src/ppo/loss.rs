@@ -4,7 +4,7 @@
 #[cfg(test)]
 use candle_core::Tensor;
 
-use super::config::{ACT_DIM, PpoConfig};
+use super::config::PpoConfig;
 use super::gaussian::gaussian_log_prob;
 #[cfg(test)]
 use super::gaussian::{kl_tensor, log_prob_tensor};
@@ -95,13 +95,13 @@ pub(super) fn ppo_loss(
     })
 }
 
-/// What a minibatch sample keeps from sampling time.
+/// What a minibatch sample keeps from sampling time (`u`, `mu_old`, `ls_old`: one number per action component).
 #[derive(Clone, Debug)]
 pub(super) struct Sample {
-    pub(super) u: [f32; ACT_DIM],
+    pub(super) u: Vec<f32>,
     pub(super) logp_old: f64,
-    pub(super) mu_old: [f32; ACT_DIM],
-    pub(super) ls_old: [f32; ACT_DIM],
+    pub(super) mu_old: Vec<f32>,
+    pub(super) ls_old: Vec<f32>,
     pub(super) adv: f64,
     pub(super) v_old: f64,
     pub(super) target: f64,
@@ -130,13 +130,14 @@ pub(super) fn head_gradients(
 ) -> HeadGradients {
     let b = batch.len() as f64;
     let (mut loss, mut clipped, mut vloss) = (0.0, 0.0, 0.0);
-    let mut g_mu = Vec::with_capacity(batch.len() * ACT_DIM);
-    let mut g_ls = Vec::with_capacity(batch.len() * ACT_DIM);
+    let d = batch.first().map_or(0, |s| s.u.len());
+    let mut g_mu = Vec::with_capacity(batch.len() * d);
+    let mut g_ls = Vec::with_capacity(batch.len() * d);
     let mut g_v = Vec::with_capacity(batch.len());
     for (i, s) in batch.iter().enumerate() {
-        let m: [f64; ACT_DIM] = std::array::from_fn(|j| mu[i][j] as f64);
-        let l: [f64; ACT_DIM] = std::array::from_fn(|j| ls[i][j] as f64);
-        let u = s.u.map(f64::from);
+        let m: Vec<f64> = mu[i].iter().map(|&x| f64::from(x)).collect();
+        let l: Vec<f64> = ls[i].iter().map(|&x| f64::from(x)).collect();
+        let u: Vec<f64> = s.u.iter().map(|&x| f64::from(x)).collect();
         let ratio = (gaussian_log_prob(&u, &m, &l) - s.logp_old).exp();
         let (lo, hi) = (1.0 - cfg.clip, 1.0 + cfg.clip);
         let surrogate = clipped_surrogate(ratio, s.adv, cfg.clip);
@@ -153,7 +154,7 @@ pub(super) fn head_gradients(
         // dL/dlog π = −(1/B) · dsurr/dρ · ρ.
         let d_logp = -d_ratio * ratio / b;
         let mut kl = 0.0;
-        for j in 0..ACT_DIM {
+        for j in 0..u.len() {
             let inv_s = (-l[j]).exp();
             let z = (u[j] - m[j]) * inv_s;
             // ∂log N/∂μ = z/σ, ∂log N/∂log σ = z² − 1.

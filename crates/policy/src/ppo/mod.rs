@@ -3,8 +3,9 @@
 //! An episode is (s, a, r): the pose observation, one action, its reward. So the return is r, the GAE advantage
 //! is exactly `A = r − V(s)` for any γ, λ, and the critic's target is r (docs/NETWORKS.md §3.4).
 //!
-//! - Actor: 12 → 50 → 50 (tanh) → 4 means, plus the log-std either as 4 more outputs of the last layer
-//!   ([`LogStd::StateDependent`], RLlib's default that the paper ran) or as a free vector ([`LogStd::Free`]).
+//! - Actor: 12 → 50 → 50 (tanh) → d means, d the width of the action (its space's dimension: 4 for the paper's
+//!   pull, [`Ppo::new`]), plus the log-std either as d more outputs of the last layer ([`LogStd::StateDependent`],
+//!   RLlib's default that the paper ran) or as a free d-vector ([`LogStd::Free`]).
 //! - Actions: `u ~ N(μ, σ)`; the environment gets `clip(u, −1, 1)` ([`Squash::Clip`], the paper) or `tanh(u)`
 //!   ([`Squash::Tanh`]). The pre-squash `u` is stored, so the tanh Jacobian cancels in the probability ratio
 //!   (docs/NETWORKS.md §3.5 item 3) and the loss uses the Gaussian log-density of `u`.
@@ -34,7 +35,7 @@ mod trainer;
 
 pub use checkpoint::{CHECKPOINT_FORMAT, Checkpoint};
 pub use config::{
-    ACT_DIM, ADVANTAGE_STD_FLOOR, HIDDEN, LogStd, OBS_DIM, PpoConfig, PpoError, Preset, Squash,
+    ADVANTAGE_STD_FLOOR, HIDDEN, LogStd, OBS_DIM, PpoConfig, PpoError, Preset, Squash,
 };
 pub use gaussian::{Gaussian, gaussian_log_prob, log_one_minus_tanh_sq, tanh_gaussian_log_prob};
 pub use loss::{clipped_surrogate, value_loss};

@@ -1,5 +1,6 @@
 //! The actor and critic networks: 12 → 50 → 50 (tanh) → k towers of dense layers, RLlib's normc
-//! initialisation, and the named-tensor layout of the model file.
+//! initialisation, and the named-tensor layout of the model file. The actor is as wide as its action (`d`
+//! components: 4 for a pull, docs/ACTIONS.md for the other spaces).
 
 use std::collections::HashMap;
 
@@ -7,7 +8,7 @@ use candle_core::{Device, Tensor, Var};
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
-use super::config::{ACT_DIM, HIDDEN, LogStd, OBS_DIM, PpoError, Squash};
+use super::config::{HIDDEN, LogStd, OBS_DIM, PpoError, Squash, check_action_dim};
 use super::gaussian::Gaussian;
 use crate::dense::Dense;
 
@@ -137,41 +138,51 @@ impl Tower {
     }
 }
 
-/// The Gaussian actor.
+/// The Gaussian actor of `d`-component actions.
 #[derive(Clone, Debug)]
 pub struct Actor {
     pub(super) tower: Tower,
     pub(super) free_log_std: Option<Var>,
     pub(super) squash: Squash,
+    pub(super) action_dim: usize,
 }
 
 impl Actor {
-    /// A freshly initialised actor (RLlib normc init; log-std from `initial_log_std`).
+    /// A freshly initialised actor of `action_dim`-component actions (RLlib normc init; log-std from
+    /// `initial_log_std`). The draws from `rng` are the hidden layers' then the output layer's, row by row (a row
+    /// per output: the d means, then the d log-stds of a state-dependent log-std).
     pub fn new(
         rng: &mut impl Rng,
+        action_dim: usize,
         log_std: LogStd,
         initial_log_std: f64,
         squash: Squash,
     ) -> Result<Actor, PpoError> {
+        check_action_dim(action_dim)?;
+        let d = action_dim;
         let l0 = initial_log_std as f32;
         let (tower, free_log_std) = match log_std {
             LogStd::StateDependent => {
-                // Output bias: 0 for the means, the initial log-std for the log-std head.
-                let bias: Vec<f32> = (0..2 * ACT_DIM)
-                    .map(|j| if j < ACT_DIM { 0.0 } else { l0 })
-                    .collect();
-                (Tower::new(rng, 2 * ACT_DIM, 0.01, &bias)?, None)
+                // Output bias: 0 for the d means, the initial log-std for the d log-stds after them.
+                let bias: Vec<f32> = (0..2 * d).map(|j| if j < d { 0.0 } else { l0 }).collect();
+                (Tower::new(rng, 2 * d, 0.01, &bias)?, None)
             }
             LogStd::Free => (
-                Tower::new(rng, ACT_DIM, 0.01, &[0.0; ACT_DIM])?,
-                Some(var(&[l0; ACT_DIM], &[ACT_DIM])?),
+                Tower::new(rng, d, 0.01, &vec![0.0; d])?,
+                Some(var(&vec![l0; d], &[d])?),
             ),
         };
         Ok(Actor {
             tower,
             free_log_std,
             squash,
+            action_dim,
         })
+    }
+
+    /// Components of the action (the means; as many log-stds).
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
     }
 
     /// State-dependent or free log-std.
@@ -188,16 +199,17 @@ impl Actor {
         self.squash
     }
 
-    /// Means and log-stds `([n, 4], [n, 4])` of a batch `[n, 12]`.
+    /// Means and log-stds `([n, d], [n, d])` of a batch `[n, 12]`.
     pub fn forward(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
         let out = self.tower.forward(x)?;
+        let d = self.action_dim;
         match &self.free_log_std {
-            None => Ok((out.narrow(1, 0, ACT_DIM)?, out.narrow(1, ACT_DIM, ACT_DIM)?)),
+            None => Ok((out.narrow(1, 0, d)?, out.narrow(1, d, d)?)),
             Some(l) => {
                 let n = out.dim(0)?;
                 Ok((
                     out.clone(),
-                    l.as_tensor().unsqueeze(0)?.broadcast_as((n, ACT_DIM))?,
+                    l.as_tensor().unsqueeze(0)?.broadcast_as((n, d))?,
                 ))
             }
         }
@@ -210,30 +222,36 @@ impl Actor {
         }
         let (mu, ls) = self.forward(&obs_tensor(observations)?)?;
         let (mu, ls) = (mu.to_vec2::<f32>()?, ls.to_vec2::<f32>()?);
-        Ok(mu
-            .iter()
-            .zip(&ls)
-            .map(|(m, l)| (std::array::from_fn(|j| m[j]), std::array::from_fn(|j| l[j])))
-            .collect())
+        Ok(mu.into_iter().zip(ls).collect())
     }
 
-    /// The deterministic action: the squashed mean (docs/NETWORKS.md §3.5 item 10).
-    pub fn mean_action(&self, observation: &[f32; OBS_DIM]) -> Result<[f32; ACT_DIM], PpoError> {
-        let (mu, _) = self.distribution(std::slice::from_ref(observation))?[0];
-        Ok(mu.map(|m| self.squash.apply(m)))
+    /// The deterministic action, `d` components: the squashed mean (docs/NETWORKS.md §3.5 item 10).
+    pub fn mean_action(&self, observation: &[f32; OBS_DIM]) -> Result<Vec<f32>, PpoError> {
+        let (mu, _) = self.one_distribution(observation)?;
+        Ok(mu.into_iter().map(|m| self.squash.apply(m)).collect())
     }
 
-    /// A stochastic action: the squashed sample `u = μ + σ·ε`, ε ~ N(0, I) from `rng`.
+    /// A stochastic action, `d` components: the squashed sample `u = μ + σ·ε`, ε ~ N(0, I) from `rng`, drawn
+    /// component by component.
     pub fn sample_action(
         &self,
         observation: &[f32; OBS_DIM],
         rng: &mut impl Rng,
-    ) -> Result<[f32; ACT_DIM], PpoError> {
-        let (mu, ls) = self.distribution(std::slice::from_ref(observation))?[0];
-        Ok(std::array::from_fn(|j| {
-            let e: f32 = rng.sample(StandardNormal);
-            self.squash.apply(mu[j] + ls[j].exp() * e)
-        }))
+    ) -> Result<Vec<f32>, PpoError> {
+        let (mu, ls) = self.one_distribution(observation)?;
+        Ok(mu
+            .iter()
+            .zip(&ls)
+            .map(|(m, l)| {
+                let e: f32 = rng.sample(StandardNormal);
+                self.squash.apply(m + l.exp() * e)
+            })
+            .collect())
+    }
+
+    fn one_distribution(&self, observation: &[f32; OBS_DIM]) -> Result<Gaussian, PpoError> {
+        let mut d = self.distribution(std::slice::from_ref(observation))?;
+        Ok(d.swap_remove(0))
     }
 
     pub(super) fn vars(&self) -> Vec<Var> {
@@ -246,38 +264,40 @@ impl Actor {
     pub fn named(&self) -> candle_core::Result<Vec<Named>> {
         let mut out = self.tower.named("actor")?;
         if let Some(l) = &self.free_log_std {
-            out.push(("actor.log_std".into(), vec![ACT_DIM], values(l)?));
+            out.push(("actor.log_std".into(), vec![self.action_dim], values(l)?));
         }
         Ok(out)
     }
 
-    /// The actor of tensors named as [`Actor::named`] gives them; an error names a missing or malformed tensor.
+    /// The actor of `action_dim`-component actions of tensors named as [`Actor::named`] gives them; an error names
+    /// a missing or malformed tensor, or one of another width.
     pub fn from_named(
         kind: LogStd,
         squash: Squash,
+        action_dim: usize,
         map: &HashMap<String, (Vec<usize>, Vec<f32>)>,
     ) -> Result<Actor, PpoError> {
+        check_action_dim(action_dim).map_err(|e| PpoError::Format(e.to_string()))?;
+        let d = action_dim;
         let (tower, free_log_std) = match kind {
-            LogStd::StateDependent => (Tower::from_named("actor", 2 * ACT_DIM, map)?, None),
+            LogStd::StateDependent => (Tower::from_named("actor", 2 * d, map)?, None),
             LogStd::Free => {
                 let (s, v) = map
                     .get("actor.log_std")
                     .ok_or_else(|| PpoError::Format("missing tensor actor.log_std".into()))?;
-                if s != &[ACT_DIM] || v.iter().any(|x| !x.is_finite()) {
-                    return Err(PpoError::Format(
-                        "tensor actor.log_std is not 4 finite numbers".into(),
-                    ));
+                if s != &[d] || v.iter().any(|x| !x.is_finite()) {
+                    return Err(PpoError::Format(format!(
+                        "tensor actor.log_std is not {d} finite numbers"
+                    )));
                 }
-                (
-                    Tower::from_named("actor", ACT_DIM, map)?,
-                    Some(var(v, &[ACT_DIM])?),
-                )
+                (Tower::from_named("actor", d, map)?, Some(var(v, &[d])?))
             }
         };
         Ok(Actor {
             tower,
             free_log_std,
             squash,
+            action_dim,
         })
     }
 }

@@ -31,6 +31,7 @@ fn the_tensor_loss_equals_the_hand_worked_surrogate_and_value_terms() {
     };
     let actor = Actor::new(
         &mut seeded(1, INIT_SALT, 0),
+        4,
         LogStd::Free,
         0.0,
         Squash::Clip,
@@ -92,34 +93,44 @@ fn the_tensor_loss_equals_the_hand_worked_surrogate_and_value_terms() {
 
 #[test]
 fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
-    for (preset, kl_coeff) in [(Preset::Paper, 0.7), (Preset::Tuned, 0.2)] {
+    // The pull's 4 components and the two-pulls space's 8.
+    for (preset, kl_coeff, dim) in [
+        (Preset::Paper, 0.7, 4),
+        (Preset::Tuned, 0.2, 4),
+        (Preset::Paper, 0.7, 8),
+        (Preset::Tuned, 0.2, 8),
+    ] {
         let cfg = PpoConfig {
             value_clip: Some(0.5),
             ..PpoConfig::preset(preset)
         };
         let mut rng = seeded(5, INIT_SALT, 0);
-        let actor = Actor::new(&mut rng, cfg.log_std, cfg.initial_log_std, cfg.squash).unwrap();
+        let actor =
+            Actor::new(&mut rng, dim, cfg.log_std, cfg.initial_log_std, cfg.squash).unwrap();
         let critic = Tower::new(&mut rng, 1, 1.0, &[0.3]).unwrap();
         let obs: Vec<[f32; OBS_DIM]> = (0..4)
             .map(|i| std::array::from_fn(|j| ((i * 7 + j) as f32 * 0.37).sin()))
             .collect();
         let d = actor.distribution(&obs).unwrap();
         // Old policies shifted so ratios land inside and outside the clip range, the KL is non-zero, and the value
-        // clip is active for some samples.
+        // clip is active for some samples. Only the first 4 components are shifted, so a wider actor's ratios are
+        // the 4-wide ones; its other components still enter the log-density of u.
+        let shift = |j: usize| if j < 4 { 1.0f32 } else { 0.0 };
         let samples: Vec<Sample> = (0..4)
             .map(|i| {
-                let mu_old: [f32; 4] =
-                    std::array::from_fn(|j| d[i].0[j] + 0.3 * ((i + j) as f32).cos());
-                let ls_old: [f32; 4] = std::array::from_fn(|j| d[i].1[j] - 0.2 + 0.1 * j as f32);
-                let u: [f32; 4] =
-                    std::array::from_fn(|j| mu_old[j] + 0.5 * ((3 * i + j) as f32).sin());
+                let mu_old: Vec<f32> = (0..dim)
+                    .map(|j| d[i].0[j] + shift(j) * 0.3 * ((i + j) as f32).cos())
+                    .collect();
+                let ls_old: Vec<f32> = (0..dim)
+                    .map(|j| d[i].1[j] + shift(j) * (-0.2 + 0.1 * j as f32))
+                    .collect();
+                let u: Vec<f32> = (0..dim)
+                    .map(|j| mu_old[j] + 0.5 * ((3 * i + j) as f32).sin())
+                    .collect();
+                let wide = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
                 Sample {
+                    logp_old: gaussian_log_prob(&wide(&u), &wide(&mu_old), &wide(&ls_old)),
                     u,
-                    logp_old: gaussian_log_prob(
-                        &u.map(f64::from),
-                        &mu_old.map(f64::from),
-                        &ls_old.map(f64::from),
-                    ),
                     mu_old,
                     ls_old,
                     adv: [1.2, -0.8, 0.4, -1.5][i],
@@ -129,10 +140,10 @@ fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
             })
             .collect();
         let x = obs_tensor(&obs).unwrap();
-        let t2 = |f: &dyn Fn(&Sample) -> [f32; 4]| {
+        let t2 = |f: &dyn Fn(&Sample) -> Vec<f32>| {
             Tensor::from_vec(
                 samples.iter().flat_map(f).collect::<Vec<f32>>(),
-                (4, 4),
+                (4, dim),
                 &Device::Cpu,
             )
             .unwrap()
@@ -140,7 +151,11 @@ fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
         let t1 = |f: &dyn Fn(&Sample) -> f32| {
             Tensor::new(samples.iter().map(f).collect::<Vec<_>>(), &Device::Cpu).unwrap()
         };
-        let (u, mo, lo) = (t2(&|s| s.u), t2(&|s| s.mu_old), t2(&|s| s.ls_old));
+        let (u, mo, lo) = (
+            t2(&|s| s.u.clone()),
+            t2(&|s| s.mu_old.clone()),
+            t2(&|s| s.ls_old.clone()),
+        );
         let (lp, adv, vo, tg) = (
             t1(&|s| s.logp_old as f32),
             t1(&|s| s.adv as f32),
@@ -185,8 +200,11 @@ fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
         assert!((h.clip_fraction - clip).abs() < 1e-12);
         let g =
             |v: Vec<f32>, shape: (usize, usize)| Tensor::from_vec(v, shape, &Device::Cpu).unwrap();
-        let vjp = ((mu_t * g(h.g_mu, (4, 4))).unwrap().sum_all().unwrap()
-            + (ls_t * g(h.g_log_std, (4, 4))).unwrap().sum_all().unwrap())
+        let vjp = ((mu_t * g(h.g_mu, (4, dim))).unwrap().sum_all().unwrap()
+            + (ls_t * g(h.g_log_std, (4, dim)))
+                .unwrap()
+                .sum_all()
+                .unwrap())
         .unwrap();
         let vjp = (vjp
             + (v_t * Tensor::from_vec(h.g_value, 4, &Device::Cpu).unwrap())
@@ -216,7 +234,7 @@ fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
             for (x, y) in a.iter().zip(&b) {
                 assert!(
                     (x - y).abs() <= 1e-4 * scale,
-                    "{preset} var {k}: {x} vs {y}"
+                    "{preset} {dim} wide, var {k}: {x} vs {y}"
                 );
             }
         }
@@ -373,11 +391,12 @@ fn presets_and_validation() {
 #[test]
 fn initial_policies_have_the_configured_std_and_near_zero_means() {
     for (kind, l0) in [(LogStd::StateDependent, 0.0), (LogStd::Free, 0.5f64.ln())] {
-        let actor = Actor::new(&mut seeded(3, INIT_SALT, 0), kind, l0, Squash::Tanh).unwrap();
+        let actor = Actor::new(&mut seeded(3, INIT_SALT, 0), 6, kind, l0, Squash::Tanh).unwrap();
         let d = actor
             .distribution(&[[0.5; OBS_DIM], [-0.3; OBS_DIM]])
             .unwrap();
         for (mu, ls) in d {
+            assert_eq!((mu.len(), ls.len()), (6, 6));
             assert!(mu.iter().all(|m| m.abs() < 0.05), "{mu:?}");
             assert!(ls.iter().all(|l| (*l as f64 - l0).abs() < 0.05), "{ls:?}");
         }
@@ -392,4 +411,121 @@ fn running_stats_give_the_population_std() {
     }
     assert!((s.mean - 2.5).abs() < 1e-12);
     assert!((s.std() - 1.25f64.sqrt()).abs() < 1e-12);
+}
+
+/// A one-step task of any action width: the reward is −Σ (a_j − 0.5 sin j)², the context 12 seeded numbers.
+struct Target {
+    dim: usize,
+}
+
+impl Episodes for Target {
+    type Context = ();
+    fn reset(&self, index: u64) -> Result<((), [f32; OBS_DIM]), String> {
+        Ok((
+            (),
+            std::array::from_fn(|j| ((index * 13 + j as u64) as f32 * 0.71).sin()),
+        ))
+    }
+    fn step(&self, _: &(), action: &[f32]) -> Result<StepOutcome, String> {
+        if action.len() != self.dim {
+            return Err(format!(
+                "{} components, expected {}",
+                action.len(),
+                self.dim
+            ));
+        }
+        let d2: f32 = action
+            .iter()
+            .enumerate()
+            .map(|(j, a)| (a - 0.5 * (j as f32).sin()).powi(2))
+            .sum();
+        Ok(StepOutcome {
+            reward: -d2,
+            f1: None,
+        })
+    }
+}
+
+fn tiny(preset: Preset) -> PpoConfig {
+    PpoConfig {
+        rollouts_per_iteration: 4,
+        epochs: 2,
+        ..PpoConfig::preset(preset)
+    }
+}
+
+#[test]
+fn a_run_of_six_or_eight_components_steps_and_acts_with_that_many() {
+    for (preset, dim) in [(Preset::Paper, 6), (Preset::Tuned, 8)] {
+        let mut run = Ppo::new(tiny(preset), 3, dim).unwrap();
+        assert_eq!(run.action_dim(), dim);
+        // The environment refuses any other width, so two iterations prove the sampled actions' width.
+        for _ in 0..2 {
+            run.iterate(&Target { dim }).unwrap();
+        }
+        let obs = [0.2f32; OBS_DIM];
+        assert_eq!(run.actor().mean_action(&obs).unwrap().len(), dim);
+        let a = run
+            .actor()
+            .sample_action(&obs, &mut seeded(1, SAMPLE_SALT, 0))
+            .unwrap();
+        assert_eq!(a.len(), dim);
+        assert!(a.iter().all(|v| (-1.0..=1.0).contains(v)), "{a:?}");
+    }
+}
+
+#[test]
+fn an_actor_without_components_is_refused() {
+    let e = Ppo::new(tiny(Preset::Tuned), 3, 0).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "invalid ppo config: the actor needs at least one action component"
+    );
+}
+
+#[test]
+fn a_wide_run_resumes_bit_identically_and_only_its_checkpoint_names_the_width() {
+    for dim in [4, 6] {
+        let env = Target { dim };
+        let mut whole = Ppo::new(tiny(Preset::Tuned), 9, dim).unwrap();
+        for _ in 0..2 {
+            whole.iterate(&env).unwrap();
+        }
+        let mut first = Ppo::new(tiny(Preset::Tuned), 9, dim).unwrap();
+        first.iterate(&env).unwrap();
+        let text = serde_json::to_string(&first.checkpoint().unwrap()).unwrap();
+        // A pull's width is left out of the file (older checkpoints read as 4); another width is written.
+        assert_eq!(text.contains("\"action_dim\":6"), dim == 6, "{dim}");
+        assert_eq!(text.contains("action_dim"), dim != 4, "{dim}");
+        let mut resumed = Ppo::from_checkpoint(serde_json::from_str(&text).unwrap()).unwrap();
+        assert_eq!(resumed.action_dim(), dim);
+        resumed.iterate(&env).unwrap();
+        assert_eq!(
+            whole.actor().named().unwrap(),
+            resumed.actor().named().unwrap(),
+            "{dim} wide: the resumed actor differs"
+        );
+    }
+}
+
+#[test]
+fn an_actor_read_with_another_width_is_a_format_error() {
+    for kind in [LogStd::StateDependent, LogStd::Free] {
+        let actor = Actor::new(&mut seeded(3, INIT_SALT, 0), 6, kind, 0.0, Squash::Clip).unwrap();
+        let map: std::collections::HashMap<String, (Vec<usize>, Vec<f32>)> = actor
+            .named()
+            .unwrap()
+            .into_iter()
+            .map(|(n, s, v)| (n, (s, v)))
+            .collect();
+        let back = Actor::from_named(kind, Squash::Clip, 6, &map).unwrap();
+        assert_eq!(back.named().unwrap(), actor.named().unwrap());
+        let e = Actor::from_named(kind, Squash::Clip, 8, &map).unwrap_err();
+        assert!(matches!(e, PpoError::Format(_)), "{e}");
+        let expected = match kind {
+            LogStd::StateDependent => "tensor actor.4.weight has shape [12, 50], expected [16, 50]",
+            LogStd::Free => "tensor actor.log_std is not 8 finite numbers",
+        };
+        assert_eq!(e.to_string(), expected);
+    }
 }

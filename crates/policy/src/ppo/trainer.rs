@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::adam::{Moments, adam_step};
-use super::config::{ACT_DIM, ADVANTAGE_STD_FLOOR, OBS_DIM, PpoConfig, PpoError};
+use super::config::{ADVANTAGE_STD_FLOOR, OBS_DIM, PpoConfig, PpoError, check_action_dim};
 use super::gaussian::{Gaussian, gaussian_log_prob, kl_tensor};
 use super::loss::{Sample, head_gradients};
 use super::network::{Actor, Tower, obs_tensor};
@@ -38,8 +38,8 @@ pub trait Episodes: Sync {
     type Context: Send + Sync;
     /// The context and observation of episode `index`.
     fn reset(&self, index: u64) -> Result<(Self::Context, [f32; OBS_DIM]), String>;
-    /// The outcome of `action` (in [-1, 1]^4) in episode `context`.
-    fn step(&self, context: &Self::Context, action: [f32; ACT_DIM]) -> Result<StepOutcome, String>;
+    /// The outcome of `action` (in [-1, 1]^d, d the run's [`Ppo::action_dim`]) in episode `context`.
+    fn step(&self, context: &Self::Context, action: &[f32]) -> Result<StepOutcome, String>;
 }
 
 /// The per-iteration log.
@@ -101,12 +101,15 @@ pub(super) fn private_pool() -> Result<rayon::ThreadPool, PpoError> {
 }
 
 impl Ppo {
-    /// A fresh run; `seed` drives initialisation, action noise and shuffles.
-    pub fn new(config: PpoConfig, seed: u64) -> Result<Ppo, PpoError> {
+    /// A fresh run of `action_dim`-component actions (the action space's dimension: 4 for the paper's pull);
+    /// `seed` drives initialisation, action noise and shuffles.
+    pub fn new(config: PpoConfig, seed: u64, action_dim: usize) -> Result<Ppo, PpoError> {
         config.validate()?;
+        check_action_dim(action_dim)?;
         let mut rng = seeded(seed, INIT_SALT, 0);
         let actor = Actor::new(
             &mut rng,
+            action_dim,
             config.log_std,
             config.initial_log_std,
             config.squash,
@@ -196,6 +199,11 @@ impl Ppo {
         &self.actor
     }
 
+    /// Components of the actions the run trains.
+    pub fn action_dim(&self) -> usize {
+        self.actor.action_dim()
+    }
+
     /// Iterations done.
     pub fn iteration(&self) -> u32 {
         self.iteration
@@ -227,13 +235,17 @@ impl Ppo {
         let obs: Vec<[f32; OBS_DIM]> = resets.iter().map(|(_, o)| *o).collect();
         let dist = self.pool.install(|| self.actor.distribution(&obs))?;
         let mut rng = seeded(self.seed, SAMPLE_SALT, self.iteration as u64);
-        let u: Vec<[f32; ACT_DIM]> = dist
+        // ε drawn sample by sample, component by component.
+        let u: Vec<Vec<f32>> = dist
             .iter()
             .map(|(mu, ls)| {
-                std::array::from_fn(|j| {
-                    let e: f32 = rng.sample(StandardNormal);
-                    mu[j] + ls[j].exp() * e
-                })
+                mu.iter()
+                    .zip(ls)
+                    .map(|(m, l)| {
+                        let e: f32 = rng.sample(StandardNormal);
+                        m + l.exp() * e
+                    })
+                    .collect()
             })
             .collect();
         let squash = self.config.squash;
@@ -242,11 +254,11 @@ impl Ppo {
             .zip(u.par_iter())
             .enumerate()
             .map(|(i, ((ctx, _), u))| {
-                env.step(ctx, u.map(|v| squash.apply(v)))
-                    .map_err(|message| PpoError::Episode {
-                        index: first + i as u64,
-                        message,
-                    })
+                let action: Vec<f32> = u.iter().map(|&v| squash.apply(v)).collect();
+                env.step(ctx, &action).map_err(|message| PpoError::Episode {
+                    index: first + i as u64,
+                    message,
+                })
             })
             .collect::<Result<Vec<StepOutcome>, PpoError>>()?;
         drop(resets);
@@ -260,11 +272,12 @@ impl Ppo {
     pub(super) fn update(
         &mut self,
         obs: &[[f32; OBS_DIM]],
-        u: &[[f32; ACT_DIM]],
+        u: &[Vec<f32>],
         dist: &[Gaussian],
         outcomes: &[StepOutcome],
     ) -> Result<(), PpoError> {
         let n = obs.len();
+        let d = self.actor.action_dim();
         let cfg = self.config.clone();
         let rewards: Vec<f64> = outcomes.iter().map(|o| o.reward as f64).collect();
         if let Some(i) = rewards.iter().position(|r| !r.is_finite()) {
@@ -309,16 +322,13 @@ impl Ppo {
                 0.0
             }
         };
+        let wide = |v: &[f32]| -> Vec<f64> { v.iter().map(|&x| f64::from(x)).collect() };
         let samples: Vec<Sample> = (0..n)
             .map(|i| Sample {
-                u: u[i],
-                logp_old: gaussian_log_prob(
-                    &u[i].map(f64::from),
-                    &dist[i].0.map(f64::from),
-                    &dist[i].1.map(f64::from),
-                ),
-                mu_old: dist[i].0,
-                ls_old: dist[i].1,
+                u: u[i].clone(),
+                logp_old: gaussian_log_prob(&wide(&u[i]), &wide(&dist[i].0), &wide(&dist[i].1)),
+                mu_old: dist[i].0.clone(),
+                ls_old: dist[i].1.clone(),
                 adv: adv[i] as f64,
                 v_old: v_old[i],
                 target: targets[i],
@@ -340,13 +350,17 @@ impl Ppo {
             }
         }
         let mu_old = Tensor::from_vec(
-            dist.iter().flat_map(|d| d.0).collect::<Vec<f32>>(),
-            (n, ACT_DIM),
+            dist.iter()
+                .flat_map(|g| g.0.iter().copied())
+                .collect::<Vec<f32>>(),
+            (n, d),
             &Device::Cpu,
         )?;
         let ls_old = Tensor::from_vec(
-            dist.iter().flat_map(|d| d.1).collect::<Vec<f32>>(),
-            (n, ACT_DIM),
+            dist.iter()
+                .flat_map(|g| g.1.iter().copied())
+                .collect::<Vec<f32>>(),
+            (n, d),
             &Device::Cpu,
         )?;
         // KL(old ‖ new) over the whole batch after the epochs, and the adaptive rule (RLlib, once per iteration).
@@ -361,8 +375,12 @@ impl Ppo {
                 self.kl_coeff *= 0.5;
             }
         }
-        let mean_log_std =
-            dist.iter().flat_map(|d| d.1).map(f64::from).sum::<f64>() / (n * ACT_DIM) as f64;
+        let mean_log_std = dist
+            .iter()
+            .flat_map(|g| g.1.iter().copied())
+            .map(f64::from)
+            .sum::<f64>()
+            / (n * d) as f64;
         let f1: Vec<f64> = outcomes
             .iter()
             .filter_map(|o| o.f1.map(f64::from))
@@ -401,9 +419,9 @@ impl Ppo {
             v_t.to_vec1::<f32>()?,
         );
         let h = head_gradients(&mu, &ls, &v, batch, &self.config, self.kl_coeff);
-        let b = batch.len();
-        let g_mu = Tensor::from_vec(h.g_mu, (b, ACT_DIM), &Device::Cpu)?;
-        let g_ls = Tensor::from_vec(h.g_log_std, (b, ACT_DIM), &Device::Cpu)?;
+        let (b, d) = (batch.len(), self.actor.action_dim());
+        let g_mu = Tensor::from_vec(h.g_mu, (b, d), &Device::Cpu)?;
+        let g_ls = Tensor::from_vec(h.g_log_std, (b, d), &Device::Cpu)?;
         let g_v = Tensor::from_vec(h.g_value, b, &Device::Cpu)?;
         let vjp =
             (((mu_t * g_mu)?.sum_all()? + (ls_t * g_ls)?.sum_all()?)? + (v_t * g_v)?.sum_all()?)?;
