@@ -1,6 +1,7 @@
 //! The opt-in action spaces end to end through the binary (docs/ACTIONS.md): a via-point collection records its
 //! space and refuses to be resumed as another, trains a six-number model, and that model acts in its own space
-//! only; `sim` reports every pull of a two-pulls action and draws them.
+//! only; a two-pulls PPO model acts in its own space only and its checkpoint resumes only there; `sim` reports
+//! every pull of a two-pulls action and draws them.
 
 use std::path::Path;
 
@@ -127,5 +128,68 @@ fn sim_reports_and_draws_both_pulls_of_a_two_pulls_action() {
     );
     let (w, h) = png_size(&dir.join("two.png"));
     assert!(w > 0 && h > 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_two_pulls_ppo_model_acts_in_its_space_only_and_its_checkpoint_resumes_only_there() {
+    let dir = fresh_dir("spaces", "ppo");
+    std::fs::write(dir.join("fast.toml"), FAST).unwrap();
+    let train = |space: &str, rollouts: &str, resume: bool| {
+        let mut args = vec![
+            "--action-space",
+            space,
+            "train",
+            "--algo",
+            "ppo",
+            "--target",
+            "lower-legs",
+            "--rollouts",
+            rollouts,
+            "--batch-rollouts",
+            "2",
+            "--ppo-epochs",
+            "1",
+            "--out",
+            "p.safetensors",
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        bedding_with_config(&dir, "fast.toml", &args)
+    };
+    ok(&train("two-pulls", "2", false));
+    let act = |space: &str| {
+        bedding_with_config(
+            &dir,
+            "fast.toml",
+            &[
+                "--json",
+                "--action-space",
+                space,
+                "act",
+                "--model",
+                "p.safetensors",
+                "--obs",
+                OBS,
+            ],
+        )
+    };
+    let json: serde_json::Value = serde_json::from_str(&ok(&act("two-pulls"))).unwrap();
+    assert_eq!(json["action"].as_array().unwrap().len(), 8);
+    assert_eq!(json["action_space"], "two-pulls");
+    let refused = act("pull");
+    assert_eq!(refused.status.code(), Some(2));
+    assert_eq!(
+        stderr(&refused).trim(),
+        "error: p.safetensors: the model acts in action space two-pulls, not pull (--action-space)"
+    );
+    let resumed = train("via-point", "4", true);
+    assert_eq!(resumed.status.code(), Some(2));
+    assert_eq!(
+        stderr(&resumed).trim(),
+        "error: --resume: the checkpoint is for action space two-pulls, not via-point (--action-space)"
+    );
+    ok(&train("two-pulls", "4", true));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -128,6 +128,21 @@ fn model_bytes() -> Vec<u8> {
     common::random_model(Target::LeftArm, 2).to_bytes().unwrap()
 }
 
+/// The bytes of an untrained PPO model (seed 1, tuned preset) acting in the via-point space, for target left-arm.
+fn via_point_ppo_model_bytes() -> Vec<u8> {
+    use policy::ppo::{Ppo, PpoConfig, Preset};
+    let run = Ppo::new(PpoConfig::preset(Preset::Tuned), 1, 6).unwrap();
+    bedding::ppo_model::PpoModel::from_run(
+        &run,
+        Target::LeftArm,
+        task::ActionSpace::ViaPoint,
+        Some(Preset::Tuned),
+    )
+    .unwrap()
+    .to_bytes()
+    .unwrap()
+}
+
 /// Splits a safetensors file into its JSON header and its data section.
 fn split_safetensors(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
     let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
@@ -742,17 +757,9 @@ fn cases() -> Vec<Case> {
     ));
     out.push(case(
         "action space",
-        "PPO in a space other than pull",
-        vec![],
-        args(&[
-            "train",
-            "--algo",
-            "ppo",
-            "--rollouts",
-            "8",
-            "--action-space",
-            "via-point",
-        ]),
+        "a via-point PPO model asked for a pull (act)",
+        vec![("m.safetensors", via_point_ppo_model_bytes())],
+        act(OBS),
     ));
     out
 }
