@@ -762,6 +762,57 @@ fn cases() -> Vec<Case> {
         vec![("m.safetensors", via_point_ppo_model_bytes())],
         act(OBS),
     ));
+    // Warm-started collection (bedding::collect, "Warm start"): nothing is written when it is refused.
+    out.push(case(
+        "warm start",
+        "a model of another target",
+        model(),
+        args(&[
+            "collect",
+            "--target",
+            "lower-legs",
+            "--poses",
+            "1",
+            "--out",
+            "w.jsonl",
+            "--warm-start",
+            "m.safetensors",
+        ]),
+    ));
+    out.push(case(
+        "warm start",
+        "with shards",
+        model(),
+        args(&[
+            "collect",
+            "--target",
+            "left-arm",
+            "--poses",
+            "2",
+            "--shard",
+            "0/2",
+            "--out",
+            "w.jsonl",
+            "--warm-start",
+            "m.safetensors",
+        ]),
+    ));
+    out.push(case(
+        "warm start",
+        "a missing model file",
+        vec![],
+        args(&[
+            "collect",
+            "--target",
+            "left-arm",
+            "--poses",
+            "1",
+            "--out",
+            "w.jsonl",
+            "--warm-start",
+            "absent.safetensors",
+        ]),
+    ));
     out
 }
 

@@ -6,6 +6,14 @@ use crate::pipeline::budget::Budget;
 use crate::pipeline::paper::{PAPER_PPO_ROLLOUTS, paper_ppo_row, paper_row};
 use crate::pipeline::results::{EvalStats, PpoResult, TargetResult};
 
+/// `text` with its first letter capitalised (the notes' clauses begin a sentence).
+fn sentence(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or(String::new(), |c| c.to_uppercase().chain(chars).collect())
+}
+
 /// Whether an F1 meets a paper cell as the table shows both: to two decimal places (the paper's precision).
 fn meets(f1: f64, paper_f1: f64) -> bool {
     (f1 * 100.0).round() >= (paper_f1 * 100.0).round()
@@ -62,8 +70,7 @@ pub fn ppo_shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
     if r.ppo.is_empty() || best.is_some_and(|(f, _)| meets(f, paper_f1)) {
         return None;
     }
-    let presets: Vec<String> = r.ppo.iter().map(ppo_preset_facts).collect();
-    let mut why = vec![presets.join("; ")];
+    let mut why: Vec<String> = r.ppo.iter().map(ppo_preset_facts).collect();
     why.push(oracle_clause(
         r,
         paper_f1,
@@ -82,7 +89,7 @@ pub fn ppo_shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
             ", short by {:.2}",
             paper_f1 - f
         )),
-        why.join(". ")
+        sentence(&why.join("; "))
     ))
 }
 
@@ -188,7 +195,7 @@ pub fn shortfall_note(r: &TargetResult, budget: &Budget) -> Option<String> {
             ", short by {:.2}",
             paper_f1 - f
         )),
-        why.join("; ")
+        sentence(&why.join("; "))
     ))
 }
 
@@ -216,7 +223,7 @@ mod tests {
             ),
             "{note}"
         );
-        assert!(note.contains("data: 150 rollouts on 5 poses, 40 % of the poses reached reward 95, 12 rollouts above the training filter 90"), "{note}");
+        assert!(note.contains("Data: 150 rollouts on 5 poses, 40 % of the poses reached reward 95, 12 rollouts above the training filter 90"), "{note}");
         assert!(
             note.contains("tried on the same data: paper protocol 0.93, all-poses preset 0.94"),
             "{note}"
@@ -259,7 +266,7 @@ mod tests {
             "{note}"
         );
         assert!(
-            note.contains("preset paper: F1 0.40, reward 30.0"),
+            note.contains("short by 0.36. Preset paper: F1 0.40, reward 30.0"),
             "{note}"
         );
         assert!(
@@ -290,7 +297,7 @@ mod tests {
         let failed = result(Target::RightLowerLeg, None, 0.3);
         let note = ppo_shortfall_note(&failed, &budget()).unwrap();
         assert!(
-            note.contains("preset paper: no policy was trained (policy diverged)"),
+            note.contains("Preset paper: no policy was trained (policy diverged)"),
             "{note}"
         );
         assert!(ppo_shortfall_note(&result(Target::RightArm, Some(0.1), 0.1), &budget()).is_none());
