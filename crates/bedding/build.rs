@@ -1,5 +1,6 @@
 //! Names the build: sets `BEDDING_BUILD` to the git commit the library is compiled from (12 hex digits, with
-//! `-dirty` when tracked files differed from that commit when this script ran), or `unknown` outside a git
+//! `-dirty` when the sources (crates/, Cargo.toml, Cargo.lock, assets/) differed from that commit when this script
+//! ran), or `unknown` outside a git
 //! checkout (a source archive), so reports can say which build produced them (`crate::BUILD`,
 //! docs/results/RESULTS.md).
 
@@ -15,8 +16,11 @@ fn git(args: &[&str]) -> Option<String> {
 
 fn main() {
     let commit = git(&["rev-parse", "--short=12", "HEAD"]);
-    let dirty =
-        git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    // Dirty: the sources the binary is built from (not, say, the committed results) differ from the commit.
+    let sources = [":/crates", ":/Cargo.toml", ":/Cargo.lock", ":/assets"];
+    let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+    status.extend(sources);
+    let dirty = git(&status).is_some_and(|s| !s.is_empty());
     let build = match commit {
         Some(c) if dirty => format!("{c}-dirty"),
         Some(c) => c,

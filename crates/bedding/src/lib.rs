@@ -46,7 +46,7 @@ pub mod report;
 pub mod stop;
 pub mod train;
 
-/// The build: the git commit this library was compiled from (12 hex digits, `-dirty` when tracked files differed
+/// The build: the git commit this library was compiled from (12 hex digits, `-dirty` when its sources differed
 /// from it), or `unknown` outside a git checkout (set by `build.rs`).
 pub const BUILD: &str = env!("BEDDING_BUILD");
 
