@@ -199,7 +199,8 @@ def collect(
 ) -> dict[str, Any]:
     """``bedding collect``: the CMA-ES collection into a resumable JSON Lines file (the CLI's bytes); returns the
     summary of ``bedding --json collect`` without timing. ``rollouts`` defaults to 5000 (or ``poses`` instead);
-    ``shard`` is ``"K/N"``; ``warm_start`` a model file whose action starts each pose's CMA-ES. Ctrl-C stops after a whole generation and raises KeyboardInterrupt."""
+    ``shard`` is ``"K/N"``; ``warm_start`` a model file whose action starts each pose's CMA-ES. Ctrl-C stops after
+    a whole generation and raises KeyboardInterrupt."""
 
 def merge(out: str | PathLike[str], files: Sequence[str | PathLike[str]]) -> dict[str, Any]:
     """``bedding merge OUT FILE...``: joins the finished shard files of one collection plan (``collect(...,
