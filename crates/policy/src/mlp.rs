@@ -9,6 +9,12 @@
 //! The input may be standardised ([`InputNormalisation`]); the paper feeds the raw observation (docs/REFERENCE.md §8:
 //! "no normalisation anywhere"), which is [`InputNormalisation::None`].
 //!
+//! The input width is held by the network ([`Mlp::inputs`]): the paper's 12-number observation ([`INPUT_DIM`]), or
+//! that observation followed by conditioning numbers (a target-conditioned policy appends a one-hot of the target,
+//! docs/NETWORKS.md). The transform acts on the 12 observation numbers only; the conditioning numbers pass through
+//! unchanged, so a one-hot stays a one-hot whatever the statistics. A 12-wide network computes exactly what it did
+//! before the width was generalised (the same tensors, the same bits).
+//!
 //! Initialisation is Keras's default, done with our own seeded generator so it is reproducible: Glorot-uniform
 //! kernels `W ~ U(−l, l)`, `l = sqrt(6 / (fan_in + fan_out))` (Glorot & Bengio 2010, eq. 16), and zero biases.
 
@@ -29,7 +35,13 @@ pub const LAYER_SIZES: [usize; 4] = layer_sizes(OUTPUT_DIM);
 /// (docs/REFERENCE.md §10) with an output layer as wide as the action (6 or 8 numbers for the opt-in action
 /// spaces).
 pub const fn layer_sizes(outputs: usize) -> [usize; 4] {
-    [INPUT_DIM, 32, 32, outputs]
+    layer_sizes_with(INPUT_DIM, outputs)
+}
+
+/// Layer widths from input to output of a network reading `inputs` numbers (the observation's [`INPUT_DIM`] plus
+/// any conditioning numbers) and writing `outputs`: the paper's hidden layers between.
+pub const fn layer_sizes_with(inputs: usize, outputs: usize) -> [usize; 4] {
+    [inputs, 32, 32, outputs]
 }
 /// Activation after each dense layer (docs/REFERENCE.md §10).
 pub const ACTIVATIONS: [Activation; 3] = [Activation::Relu, Activation::Relu, Activation::Tanh];
@@ -54,7 +66,8 @@ pub enum Activation {
     Tanh,
 }
 
-/// How the observation is transformed before the first layer.
+/// How the observation is transformed before the first layer (the 12 observation numbers only; conditioning inputs
+/// after them pass through unchanged).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum InputNormalisation {
@@ -155,6 +168,8 @@ struct Layer {
 pub struct Mlp {
     layers: Vec<Layer>,
     input: InputNormalisation,
+    /// Width of the input layer: [`INPUT_DIM`] observation numbers, then `inputs - INPUT_DIM` conditioning numbers.
+    inputs: usize,
     /// Width of the output layer.
     outputs: usize,
 }
@@ -167,7 +182,19 @@ impl Mlp {
         input: InputNormalisation,
         outputs: usize,
     ) -> Result<Mlp, MlpError> {
-        let sizes = layer_sizes(outputs);
+        Mlp::glorot_with_inputs(rng, input, INPUT_DIM, outputs)
+    }
+
+    /// A freshly initialised network reading `inputs` numbers (at least [`INPUT_DIM`]: the observation, then the
+    /// conditioning numbers), drawn as [`Mlp::glorot`] draws (the same draws for `inputs` = [`INPUT_DIM`]).
+    pub fn glorot_with_inputs(
+        rng: &mut impl Rng,
+        input: InputNormalisation,
+        inputs: usize,
+        outputs: usize,
+    ) -> Result<Mlp, MlpError> {
+        check_inputs(inputs)?;
+        let sizes = layer_sizes_with(inputs, outputs);
         let layers = (0..ACTIVATIONS.len())
             .map(|k| {
                 let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
@@ -182,7 +209,7 @@ impl Mlp {
                 }
             })
             .collect::<Vec<_>>();
-        Mlp::from_parameters(&layers, input, outputs)
+        Mlp::from_parameters_with_inputs(&layers, input, inputs, outputs)
     }
 
     /// A network with `outputs` outputs and the given parameters; refuses wrong lengths and non-finite values.
@@ -191,13 +218,25 @@ impl Mlp {
         input: InputNormalisation,
         outputs: usize,
     ) -> Result<Mlp, MlpError> {
+        Mlp::from_parameters_with_inputs(layers, input, INPUT_DIM, outputs)
+    }
+
+    /// A network reading `inputs` numbers (at least [`INPUT_DIM`]) with `outputs` outputs and the given
+    /// parameters; refuses wrong lengths and non-finite values.
+    pub fn from_parameters_with_inputs(
+        layers: &[LayerParameters],
+        input: InputNormalisation,
+        inputs: usize,
+        outputs: usize,
+    ) -> Result<Mlp, MlpError> {
+        check_inputs(inputs)?;
         input.validate()?;
         if outputs == 0 {
             return Err(MlpError::Invalid(
                 "a network needs at least one output".into(),
             ));
         }
-        let sizes = layer_sizes(outputs);
+        let sizes = layer_sizes_with(inputs, outputs);
         if layers.len() != ACTIVATIONS.len() {
             return Err(MlpError::Invalid(format!(
                 "expected {} layers, got {}",
@@ -228,6 +267,7 @@ impl Mlp {
         Ok(Mlp {
             layers: dense,
             input,
+            inputs,
             outputs,
         })
     }
@@ -258,12 +298,22 @@ impl Mlp {
         &self.input
     }
 
+    /// Width of the input layer: [`INPUT_DIM`] for the paper's network, more with conditioning inputs.
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Number of conditioning inputs after the observation (0 for the paper's network).
+    pub fn extra_inputs(&self) -> usize {
+        self.inputs - INPUT_DIM
+    }
+
     /// Width of the output layer (the action's dimension).
     pub fn outputs(&self) -> usize {
         self.outputs
     }
 
-    /// The network on a batch `[n, 12]` of already transformed inputs, giving `[n, outputs]`.
+    /// The network on a batch `[n, inputs]` of already transformed inputs, giving `[n, outputs]`.
     pub fn forward_transformed(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut h = x.clone();
         for d in &self.layers {
@@ -277,7 +327,8 @@ impl Mlp {
         Ok(h)
     }
 
-    /// A batch of raw observations as the transformed `[n, 12]` input tensor.
+    /// A batch of raw observations as the transformed `[n, 12]` input tensor (a 12-wide network; see
+    /// [`Mlp::input_tensor_with`] for conditioning inputs).
     pub fn input_tensor(&self, observations: &[[f32; INPUT_DIM]]) -> candle_core::Result<Tensor> {
         let flat: Vec<f32> = observations
             .iter()
@@ -286,24 +337,98 @@ impl Mlp {
         Tensor::from_vec(flat, (observations.len(), INPUT_DIM), &Device::Cpu)
     }
 
-    /// The normalised actions for raw observations, one forward pass over the batch.
+    /// A batch of raw observations, each followed by its conditioning numbers (`extra[i]`, [`Mlp::extra_inputs`]
+    /// of them; `extra` may be empty for a 12-wide network), as the transformed `[n, inputs]` input tensor: the
+    /// observation transformed, the conditioning numbers as given.
+    pub fn input_tensor_with(
+        &self,
+        observations: &[[f32; INPUT_DIM]],
+        extra: &[Vec<f32>],
+    ) -> Result<Tensor, MlpError> {
+        if self.inputs == INPUT_DIM && extra.iter().all(Vec::is_empty) {
+            return Ok(self.input_tensor(observations)?);
+        }
+        if extra.len() != observations.len() {
+            return Err(MlpError::Invalid(format!(
+                "{} observations but {} rows of conditioning inputs",
+                observations.len(),
+                extra.len()
+            )));
+        }
+        let mut flat = Vec::with_capacity(observations.len() * self.inputs);
+        for (o, e) in observations.iter().zip(extra) {
+            if e.len() != self.extra_inputs() {
+                return Err(MlpError::Invalid(format!(
+                    "{} conditioning inputs, the network reads {}",
+                    e.len(),
+                    self.extra_inputs()
+                )));
+            }
+            flat.extend(self.input.apply(o));
+            flat.extend_from_slice(e);
+        }
+        Ok(Tensor::from_vec(
+            flat,
+            (observations.len(), self.inputs),
+            &Device::Cpu,
+        )?)
+    }
+
+    /// The normalised actions for raw observations, one forward pass over the batch (a 12-wide network).
     pub fn predict_batch(
         &self,
         observations: &[[f32; INPUT_DIM]],
     ) -> Result<Vec<Vec<f32>>, MlpError> {
+        self.predict_batch_with(observations, &[])
+    }
+
+    /// The normalised actions for raw observations with their conditioning numbers ([`Mlp::input_tensor_with`]),
+    /// one forward pass over the batch.
+    pub fn predict_batch_with(
+        &self,
+        observations: &[[f32; INPUT_DIM]],
+        extra: &[Vec<f32>],
+    ) -> Result<Vec<Vec<f32>>, MlpError> {
+        if self.inputs != INPUT_DIM && extra.is_empty() {
+            return Err(MlpError::Invalid(format!(
+                "the network reads {} conditioning inputs after the observation, none given",
+                self.extra_inputs()
+            )));
+        }
         if observations.is_empty() {
             return Ok(Vec::new());
         }
-        let y = self.forward_transformed(&self.input_tensor(observations)?)?;
+        let y = self.forward_transformed(&self.input_tensor_with(observations, extra)?)?;
         Ok(y.to_dtype(DType::F32)?.to_vec2::<f32>()?)
     }
 
     /// The normalised action ([`Mlp::outputs`] numbers) for one raw observation (a batch of one, so the same bits
-    /// whichever caller).
+    /// whichever caller; a 12-wide network).
     pub fn predict(&self, observation: &[f32; INPUT_DIM]) -> Result<Vec<f32>, MlpError> {
         let mut rows = self.predict_batch(std::slice::from_ref(observation))?;
         Ok(rows.swap_remove(0))
     }
+
+    /// The normalised action for one raw observation followed by its conditioning numbers (a batch of one).
+    pub fn predict_with(
+        &self,
+        observation: &[f32; INPUT_DIM],
+        extra: &[f32],
+    ) -> Result<Vec<f32>, MlpError> {
+        let mut rows =
+            self.predict_batch_with(std::slice::from_ref(observation), &[extra.to_vec()])?;
+        Ok(rows.swap_remove(0))
+    }
+}
+
+/// The input width must hold the observation.
+fn check_inputs(inputs: usize) -> Result<(), MlpError> {
+    if inputs < INPUT_DIM {
+        return Err(MlpError::Invalid(format!(
+            "a network reads at least the {INPUT_DIM} observation numbers, not {inputs}"
+        )));
+    }
+    Ok(())
 }
 
 fn check_values(name: &str, values: &[f32], len: usize) -> Result<(), MlpError> {
@@ -457,6 +582,64 @@ mod tests {
             std: [0.0; 12],
         };
         assert!(Mlp::from_parameters(&good, bad_norm, OUTPUT_DIM).is_err());
+    }
+
+    #[test]
+    fn a_wider_input_reads_the_conditioning_numbers_raw_after_the_transformed_observation() {
+        let norm = InputNormalisation::Standardise {
+            mean: [1.0; 12],
+            std: [2.0; 12],
+        };
+        let wide =
+            Mlp::glorot_with_inputs(&mut ChaCha8Rng::seed_from_u64(5), norm, 12 + 3, 4).unwrap();
+        assert_eq!((wide.inputs(), wide.extra_inputs()), (15, 3));
+        assert_eq!(wide.parameters().unwrap()[0].weight.len(), 15 * 32);
+        let x = wide
+            .input_tensor_with(&[[3.0; 12]], &[vec![0.0, 1.0, 0.0]])
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
+        assert_eq!(x[0][..12], [1.0; 12]);
+        assert_eq!(x[0][12..], [0.0, 1.0, 0.0]);
+        let a = wide.predict_with(&[0.1; 12], &[1.0, 0.0, 0.0]).unwrap();
+        let b = wide.predict_with(&[0.1; 12], &[0.0, 0.0, 1.0]).unwrap();
+        assert_ne!(a, b, "the conditioning inputs change the action");
+        // Without its conditioning numbers, or with too many, the wide network refuses.
+        assert!(wide.predict(&[0.1; 12]).is_err());
+        assert!(wide.predict_with(&[0.1; 12], &[1.0; 4]).is_err());
+        assert!(
+            Mlp::glorot_with_inputs(
+                &mut ChaCha8Rng::seed_from_u64(5),
+                InputNormalisation::None,
+                11,
+                4
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn the_twelve_wide_constructors_draw_and_compute_the_same_bits() {
+        let old = Mlp::glorot(
+            &mut ChaCha8Rng::seed_from_u64(8),
+            InputNormalisation::None,
+            4,
+        )
+        .unwrap();
+        let new = Mlp::glorot_with_inputs(
+            &mut ChaCha8Rng::seed_from_u64(8),
+            InputNormalisation::None,
+            12,
+            4,
+        )
+        .unwrap();
+        assert_eq!(old.parameters().unwrap(), new.parameters().unwrap());
+        let o = [0.3f32; 12];
+        let bits = |v: Vec<f32>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(old.predict(&o).unwrap()),
+            bits(new.predict_with(&o, &[]).unwrap())
+        );
     }
 
     #[test]

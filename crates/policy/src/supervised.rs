@@ -5,6 +5,11 @@
 //! as Keras's `mse`), Adam (lr 1e-3, β1 0.9, β2 0.999, ε 1e-7), batch 8, 100 epochs, shuffled every epoch. Added
 //! here: a seeded held-out split by pose, optional input standardisation, an optional best-action-per-pose filter.
 //!
+//! Conditioning: a pair may carry numbers appended to its observation ([`Pair::condition`], a target-conditioned
+//! policy's one-hot); the network then reads `12 + condition.len()` inputs. Pairs may come in groups (one per data
+//! file, [`train_groups`]): each group is split by pose on its own, the groups in order from the one split stream, so
+//! one group splits exactly as [`train`] splits it.
+//!
 //! Determinism: the initialisation, the split and the shuffles draw from three ChaCha8 streams of the seed
 //! ([`TrainStreams`]), and all candle work runs on a private one-thread rayon
 //! pool, so the same pairs, configuration and seed give the same weights bit for bit whatever the caller's thread
@@ -19,7 +24,23 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::mlp::{INPUT_DIM, InputNormalisation, Mlp, MlpError, OUTPUT_DIM};
+
 use crate::random::shuffle;
+
+/// How one group of pairs (one data file) was split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GroupSplit {
+    /// Pairs of the group (after the caller's filter).
+    pub pairs: usize,
+    /// Pairs trained on.
+    pub pairs_train: usize,
+    /// Pairs held out.
+    pub pairs_holdout: usize,
+    /// Distinct training poses.
+    pub poses_train: usize,
+    /// Distinct held-out poses.
+    pub poses_holdout: usize,
+}
 
 /// The ChaCha8 stream ids of the training seed's three draws (the caller's registry owns the ids).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -197,6 +218,10 @@ pub struct Pair {
     pub pose: u64,
     /// The 12-number observation (metres, radians).
     pub observation: [f32; INPUT_DIM],
+    /// Conditioning numbers read after the observation (a target's one-hot); empty for the paper's network. Every
+    /// pair of a training has the same count.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub condition: Vec<f32>,
     /// The normalised action, each component in [-1, 1] (every pair of a training has the same count: the
     /// network's output width).
     pub action: Vec<f32>,
@@ -262,8 +287,10 @@ pub struct Trained {
     pub mlp: Mlp,
     /// One entry per epoch.
     pub log: Vec<EpochLog>,
-    /// The split used.
+    /// The split used (of all groups together: their training pairs, then their held-out pairs, in group order).
     pub split: Split,
+    /// How each group was split, in group order (one entry for [`train`]).
+    pub groups: Vec<GroupSplit>,
     /// Adam steps taken.
     pub steps: u64,
 }
@@ -278,9 +305,25 @@ pub fn train(
     streams: TrainStreams,
     on_epoch: impl FnMut(&EpochLog) -> ControlFlow<()> + Send,
 ) -> Result<Trained, TrainError> {
+    train_groups(&[pairs], config, seed, streams, on_epoch)
+}
+
+/// Trains one network on several groups of pairs (one per data file): each group is split by pose on its own
+/// ([`split_by_pose`], the groups in order drawing from the one split stream), and the network learns from every
+/// group's training pairs. One group gives exactly what [`train`] gives. Pair indices in errors count across the
+/// groups in order.
+pub fn train_groups(
+    groups: &[&[Pair]],
+    config: &TrainConfig,
+    seed: u64,
+    streams: TrainStreams,
+    on_epoch: impl FnMut(&EpochLog) -> ControlFlow<()> + Send,
+) -> Result<Trained, TrainError> {
     config.validate()?;
-    let outputs = pairs.first().map_or(OUTPUT_DIM, |p| p.action.len());
-    for (index, p) in pairs.iter().enumerate() {
+    let first = groups.iter().flat_map(|g| g.iter()).next();
+    let outputs = first.map_or(OUTPUT_DIM, |p| p.action.len());
+    let extra = first.map_or(0, |p| p.condition.len());
+    for (index, p) in groups.iter().flat_map(|g| g.iter()).enumerate() {
         let bad = |problem: String| {
             Err(TrainError::BadPair {
                 index,
@@ -307,17 +350,43 @@ pub fn train(
         {
             return bad(format!("action[{i}] is {}, outside [-1, 1]", p.action[i]));
         }
+        if p.condition.len() != extra {
+            return bad(format!(
+                "{} conditioning inputs, the first pair's {extra}",
+                p.condition.len()
+            ));
+        }
+        if let Some(i) = p.condition.iter().position(|v| !v.is_finite()) {
+            return bad(format!("condition[{i}] is {}, not finite", p.condition[i]));
+        }
     }
     let stream = |s: u64| {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(s);
         rng
     };
-    let split = split_by_pose(pairs, config.holdout_fraction, &mut stream(streams.split));
+    let mut split_rng = stream(streams.split);
+    let splits: Vec<Split> = groups
+        .iter()
+        .map(|g| split_by_pose(g, config.holdout_fraction, &mut split_rng))
+        .collect();
+    let group_splits = groups
+        .iter()
+        .zip(&splits)
+        .map(|(g, s)| GroupSplit {
+            pairs: g.len(),
+            pairs_train: s.train.len(),
+            pairs_holdout: s.holdout.len(),
+            poses_train: s.train_poses,
+            poses_holdout: s.holdout_poses.len(),
+        })
+        .collect();
+    let split = merge_splits(splits);
+    let selected: usize = groups.iter().map(|g| g.len()).sum();
     if split.train.len() < MIN_TRAIN_PAIRS {
         return Err(TrainError::TooFewPairs {
             train: split.train.len(),
-            selected: pairs.len(),
+            selected,
             holdout: split.holdout.len(),
             filter: config.filter_text(),
         });
@@ -331,6 +400,7 @@ pub fn train(
     let (mlp, log, steps) = pool.install(|| {
         fit(
             &split,
+            INPUT_DIM + extra,
             outputs,
             config,
             &mut stream(streams.init),
@@ -342,12 +412,38 @@ pub fn train(
         mlp,
         log,
         split,
+        groups: group_splits,
         steps,
     })
 }
 
+/// The groups' splits as one: their training pairs, then their held-out pairs, in group order; the held-out pose
+/// indices of all groups (ascending, distinct) and the sum of their training pose counts. One split is returned as
+/// it is.
+fn merge_splits(mut splits: Vec<Split>) -> Split {
+    if splits.len() == 1 {
+        return splits.swap_remove(0);
+    }
+    let mut merged = Split {
+        train: Vec::new(),
+        holdout: Vec::new(),
+        holdout_poses: Vec::new(),
+        train_poses: 0,
+    };
+    for s in splits {
+        merged.train.extend(s.train);
+        merged.holdout.extend(s.holdout);
+        merged.holdout_poses.extend(s.holdout_poses);
+        merged.train_poses += s.train_poses;
+    }
+    merged.holdout_poses.sort_unstable();
+    merged.holdout_poses.dedup();
+    merged
+}
+
 fn fit(
     split: &Split,
+    inputs_width: usize,
     outputs: usize,
     config: &TrainConfig,
     init_rng: &mut ChaCha8Rng,
@@ -360,7 +456,7 @@ fn fit(
     } else {
         InputNormalisation::None
     };
-    let mlp = Mlp::glorot(init_rng, normalisation, outputs)?;
+    let mlp = Mlp::glorot_with_inputs(init_rng, normalisation, inputs_width, outputs)?;
     // Plain Adam is AdamW with zero weight decay (Loshchilov & Hutter 2019, alg. 2 with λ = 0).
     let mut adam = AdamW::new(
         mlp.vars(),
@@ -372,13 +468,19 @@ fn fit(
             weight_decay: 0.0,
         },
     )?;
-    let train_x = mlp.input_tensor(&inputs)?;
+    let conditions =
+        |pairs: &[Pair]| -> Vec<Vec<f32>> { pairs.iter().map(|p| p.condition.clone()).collect() };
+    // A 12-wide network builds the very tensor it built before conditioning existed (the same bits).
+    let train_x = mlp.input_tensor_with(&inputs, &conditions(&split.train))?;
     let train_y = targets(&split.train, outputs)?;
     let holdout = if split.holdout.is_empty() {
         None
     } else {
         let obs: Vec<[f32; INPUT_DIM]> = split.holdout.iter().map(|p| p.observation).collect();
-        Some((mlp.input_tensor(&obs)?, targets(&split.holdout, outputs)?))
+        Some((
+            mlp.input_tensor_with(&obs, &conditions(&split.holdout))?,
+            targets(&split.holdout, outputs)?,
+        ))
     };
     let n = split.train.len();
     let batch = config.batch_size as usize;
@@ -452,6 +554,7 @@ mod tests {
                 Pair {
                     pose: i as u64,
                     observation,
+                    condition: Vec::new(),
                     action: action.to_vec(),
                     reward: 95.0,
                 }
@@ -494,6 +597,51 @@ mod tests {
         // 180 training pairs in batches of 8 → 23 steps per epoch.
         assert_eq!(t.split.train.len(), 180);
         assert_eq!(t.steps, 40 * 23);
+    }
+
+    #[test]
+    fn one_group_trains_exactly_as_train_and_groups_split_by_pose_each() {
+        let pairs = teacher_pairs(40, 9);
+        let run = |t: Trained| t.mlp.parameters().unwrap();
+        let plain = train(&pairs, &quick(2), 3, STREAMS, |_| ControlFlow::Continue(())).unwrap();
+        let grouped = train_groups(&[&pairs], &quick(2), 3, STREAMS, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(plain.split, grouped.split);
+        assert_eq!(run(plain), run(grouped));
+        // Two groups of conditioned pairs (a 2-wide one-hot) over the same pose indices.
+        let tag = |mut v: Vec<Pair>, hot: usize| {
+            for p in &mut v {
+                p.condition = (0..2).map(|k| if k == hot { 1.0 } else { 0.0 }).collect();
+            }
+            v
+        };
+        let (a, b) = (tag(pairs[..20].to_vec(), 0), tag(pairs[20..].to_vec(), 1));
+        let t = train_groups(&[&a, &b], &quick(2), 3, STREAMS, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(t.mlp.inputs(), 14);
+        assert_eq!(t.groups.len(), 2);
+        for g in &t.groups {
+            assert_eq!((g.pairs, g.pairs_train + g.pairs_holdout), (20, 20));
+            assert_eq!(g.poses_holdout, 2, "each group holds out its own poses");
+        }
+        // The first group splits as it would alone.
+        let alone = train(&a, &quick(1), 3, STREAMS, |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!(alone.groups[0], t.groups[0]);
+        let mut bad = b.clone();
+        bad[3].condition.pop();
+        let e = train_groups(&[&a, &bad], &quick(1), 3, STREAMS, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("pair 23") && e.contains("conditioning inputs"),
+            "{e}"
+        );
     }
 
     #[test]
