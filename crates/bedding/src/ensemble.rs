@@ -26,6 +26,9 @@ pub enum EnsembleError {
         /// The first member trained for another target.
         other: Target,
     },
+    /// A conditioned model (several targets) among the members.
+    #[error("a conditioned model cannot be an ensemble member (only per-target models)")]
+    Conditioned,
     /// Members acting in different action spaces (docs/ACTIONS.md).
     #[error("ensemble members act in action spaces {first} and {other}: all must act in one")]
     MixedSpaces {
@@ -50,6 +53,9 @@ impl Ensemble {
             .ok_or(EnsembleError::Empty)?
             .metadata()
             .target;
+        if members.iter().any(Model::is_conditioned) {
+            return Err(EnsembleError::Conditioned);
+        }
         if let Some(m) = members.iter().find(|m| m.metadata().target != first) {
             return Err(EnsembleError::MixedTargets {
                 first,
@@ -122,6 +128,14 @@ pub fn load_members(paths: &[&Path], options: LoadOptions) -> Result<Box<dyn Pol
             for path in many {
                 // The per-file checks (target, action space) of the one loader.
                 match read_checked(path, options)? {
+                    ModelFile::Mlp(m) if m.is_conditioned() => {
+                        return Err(LoadError::Invalid {
+                            path: path.display().to_string(),
+                            message:
+                                "a conditioned model cannot be an ensemble member (only per-target models)"
+                                    .into(),
+                        });
+                    }
                     ModelFile::Mlp(m) => members.push(m),
                     ModelFile::Ppo(_) => {
                         return Err(LoadError::Invalid {

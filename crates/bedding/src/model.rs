@@ -7,6 +7,12 @@
 //! `safetensors.torch.load_file(path)` gives a state dict for
 //! `nn.Sequential(nn.Linear(12, 32), nn.ReLU(), nn.Linear(32, 32), nn.ReLU(), nn.Linear(32, 4), nn.Tanh())`.
 //!
+//! A target-conditioned model ([`ModelMetadata::conditioned`]) serves several targets with one network: its input is
+//! the 12 observation numbers followed by a one-hot of the target over [`Target::ALL`] in code order (28 inputs,
+//! named in `inputs`), the metadata lists the targets it was trained on, and its provenance lists every data file
+//! ([`DataProvenance::files`]). Both fields are left out of a per-target model's file, so per-target files keep
+//! their bytes.
+//!
 //! [`Model::from_bytes`] checks everything and refuses a file with a one-line [`ModelError`]: not safetensors,
 //! truncated, missing or foreign metadata, another format version, wrong tensor names, types or shapes,
 //! non-finite weights. This module does no I/O: the caller reads and writes the bytes (atomically).
@@ -18,8 +24,8 @@ use task::{Action, ActionSpace, OBSERVATION_LEN, OBSERVATION_NAMES, Observation}
 use crate::model_codec::{CodecError, Container, TensorRef};
 
 use policy::mlp::{
-    ACTIVATIONS, Activation, InputNormalisation, LAYER_SIZES, LayerParameters, Mlp, TENSOR_NAMES,
-    layer_sizes,
+    ACTIVATIONS, Activation, INPUT_DIM, InputNormalisation, LAYER_SIZES, LayerParameters, Mlp,
+    TENSOR_NAMES, layer_sizes_with,
 };
 use policy::supervised::TrainConfig;
 
@@ -28,11 +34,72 @@ pub const MODEL_FORMAT: &str = "bedding-mlp";
 /// Version of the model file layout; bump it when a field or tensor changes meaning.
 pub const MODEL_FORMAT_VERSION: u32 = 1;
 
+/// Width of a conditioned model's one-hot: one input per target of [`Target::ALL`].
+pub const ONE_HOT_LEN: usize = Target::ALL.len();
+/// Width of a conditioned model's input: the observation, then the one-hot.
+pub const CONDITIONED_INPUT_LEN: usize = OBSERVATION_LEN + ONE_HOT_LEN;
+
+/// The one-hot of `target` a conditioned model reads after the observation: 1 at the target's code, 0 elsewhere
+/// ([`Target::ALL`] order).
+pub fn one_hot(target: Target) -> Vec<f32> {
+    Target::ALL
+        .iter()
+        .map(|&t| if t == target { 1.0 } else { 0.0 })
+        .collect()
+}
+
+/// Names of a conditioned model's 28 inputs: [`OBSERVATION_NAMES`], then `target=<name>` for each target of
+/// [`Target::ALL`] in code order.
+pub fn conditioned_input_names() -> Vec<String> {
+    OBSERVATION_NAMES
+        .iter()
+        .map(|s| s.to_string())
+        .chain(Target::ALL.iter().map(|t| format!("target={t}")))
+        .collect()
+}
+
+/// What a target-conditioned model was trained for.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conditioning {
+    /// The targets of its training data, distinct, in code order; it acts only for these.
+    pub targets: Vec<Target>,
+}
+
+/// One data file of a model trained on several ([`DataProvenance::files`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataFile {
+    /// The file's name (its last path component).
+    pub name: String,
+    /// The target of the file's collection (from its header).
+    pub target: Target,
+    /// FNV-1a 64 (hex) of the file's bytes.
+    pub file_fnv1a: String,
+    /// Rollout records in the file.
+    pub records: u64,
+    /// Pairs of the file that passed the filter.
+    pub pairs_selected: u64,
+    /// Of those, pairs trained on.
+    pub pairs_train: u64,
+    /// Of those, pairs held out.
+    pub pairs_holdout: u64,
+    /// Distinct training poses of the file.
+    pub poses_train: u64,
+    /// Distinct held-out poses of the file.
+    pub poses_holdout: u64,
+    /// Master seed of the file's collection.
+    pub collect_seed: u64,
+    /// Configuration hash of the file's collection.
+    pub collect_config_hash: String,
+}
+
 /// Where the training data came from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataProvenance {
-    /// FNV-1a 64 (hex) of the data file's bytes.
+    /// FNV-1a 64 (hex) of the data file's bytes (several files: of their bytes one after the other, in the
+    /// order given).
     pub file_fnv1a: String,
     /// Rollout records in the file.
     pub records: u64,
@@ -50,6 +117,10 @@ pub struct DataProvenance {
     pub collect_seed: u64,
     /// Configuration hash of the collection (from the data header).
     pub collect_config_hash: String,
+    /// Every data file, in the order given, when the model was trained on several (the counts above are then
+    /// their sums, and the seed and hash the first file's); empty, and left out of the file, for one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<DataFile>,
 }
 
 /// Everything a model file says about itself.
@@ -62,20 +133,26 @@ pub struct ModelMetadata {
     pub format_version: u32,
     /// Version of bedding that trained the model.
     pub bedding_version: String,
-    /// The body part the policy uncovers.
+    /// The body part the policy uncovers (a conditioned model: the first of its trained targets).
     pub target: Target,
     /// The space of the actions the network outputs (its last layer is this space's dimension wide). Left out
     /// of the file for `pull`, so files written before action spaces existed read as `pull` and pull models
     /// keep their bytes.
     #[serde(default, skip_serializing_if = "ActionSpace::is_pull")]
     pub action_space: ActionSpace,
-    /// Layer widths, [`layer_sizes`] of the action space's dimension ([`LAYER_SIZES`] for a pull).
+    /// A target-conditioned model: the targets it was trained on. Left out of the file for a per-target model
+    /// (which keeps its bytes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conditioned: Option<Conditioning>,
+    /// Layer widths, [`layer_sizes`](policy::mlp::layer_sizes) of the action space's dimension ([`LAYER_SIZES`] for a pull; a conditioned
+    /// model's first is [`CONDITIONED_INPUT_LEN`]).
     pub architecture: Vec<usize>,
     /// Activation of each layer, [`ACTIVATIONS`].
     pub activations: Vec<Activation>,
     /// The input transform.
     pub normalisation: InputNormalisation,
-    /// Names of the 12 inputs, in order ([`OBSERVATION_NAMES`]).
+    /// Names of the inputs, in order: the 12 of [`OBSERVATION_NAMES`], and for a conditioned model the 16 of the
+    /// one-hot ([`conditioned_input_names`]).
     pub inputs: Vec<String>,
     /// The training hyperparameters.
     pub training: TrainConfig,
@@ -106,6 +183,7 @@ impl ModelMetadata {
             bedding_version: env!("CARGO_PKG_VERSION").to_string(),
             target,
             action_space: ActionSpace::Pull,
+            conditioned: None,
             architecture: LAYER_SIZES.to_vec(),
             activations: ACTIVATIONS.to_vec(),
             normalisation,
@@ -120,10 +198,61 @@ impl ModelMetadata {
 
     /// The same metadata for a network acting in `space` (its output layer [`ActionSpace::dim`] wide).
     pub fn in_space(self, space: ActionSpace) -> ModelMetadata {
-        ModelMetadata {
+        let m = ModelMetadata {
             action_space: space,
-            architecture: layer_sizes(space.dim()).to_vec(),
             ..self
+        };
+        ModelMetadata {
+            architecture: m.expected_architecture().to_vec(),
+            ..m
+        }
+    }
+
+    /// The same metadata for a target-conditioned network trained on `targets` (put in code order, repeats
+    /// dropped): its input the observation and the one-hot, `target` the first of them.
+    pub fn conditioned_on(self, targets: &[Target]) -> ModelMetadata {
+        let targets: Vec<Target> = Target::ALL
+            .into_iter()
+            .filter(|t| targets.contains(t))
+            .collect();
+        let m = ModelMetadata {
+            target: targets.first().copied().unwrap_or(self.target),
+            conditioned: Some(Conditioning { targets }),
+            inputs: conditioned_input_names(),
+            ..self
+        };
+        ModelMetadata {
+            architecture: m.expected_architecture().to_vec(),
+            ..m
+        }
+    }
+
+    /// Width of the network's input: 12, or [`CONDITIONED_INPUT_LEN`] for a conditioned model.
+    pub fn input_width(&self) -> usize {
+        if self.conditioned.is_some() {
+            CONDITIONED_INPUT_LEN
+        } else {
+            INPUT_DIM
+        }
+    }
+
+    /// The targets the model acts for: its one target, or a conditioned model's trained targets.
+    pub fn trained_targets(&self) -> Vec<Target> {
+        match &self.conditioned {
+            Some(c) => c.targets.clone(),
+            None => vec![self.target],
+        }
+    }
+
+    fn expected_architecture(&self) -> [usize; 4] {
+        layer_sizes_with(self.input_width(), self.action_space.dim())
+    }
+
+    fn expected_inputs(&self) -> Vec<String> {
+        if self.conditioned.is_some() {
+            conditioned_input_names()
+        } else {
+            OBSERVATION_NAMES.iter().map(|s| s.to_string()).collect()
         }
     }
 }
@@ -142,9 +271,32 @@ pub enum ModelError {
         /// The requested target.
         requested: Target,
     },
+    /// A conditioned model was asked for a target it was not trained on.
+    #[error("the conditioned model was trained for {}, not {requested}", target_list(.trained))]
+    NotTrainedFor {
+        /// Its trained targets.
+        trained: Vec<Target>,
+        /// The requested target.
+        requested: Target,
+    },
+    /// A conditioned model was asked to act without a target.
+    #[error("the conditioned model needs a target (one of {})", target_list(.trained))]
+    NeedsTarget {
+        /// Its trained targets.
+        trained: Vec<Target>,
+    },
     /// The network failed.
     #[error("model network: {0}")]
     Mlp(#[from] policy::mlp::MlpError),
+}
+
+/// The targets as `a, b, c` for messages.
+pub fn target_list(targets: &[Target]) -> String {
+    targets
+        .iter()
+        .map(|t| t.name())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A trained policy: the network and its metadata, consistent by construction.
@@ -162,6 +314,16 @@ impl Model {
             return Err(model_file_error(
                 CodecError::Metadata,
                 "normalisation differs from the network's input transform".into(),
+            ));
+        }
+        if mlp.inputs() != metadata.input_width() {
+            return Err(model_file_error(
+                CodecError::Metadata,
+                format!(
+                    "the network reads {} inputs, the metadata describes {}",
+                    mlp.inputs(),
+                    metadata.input_width()
+                ),
             ));
         }
         if mlp.outputs() != metadata.action_space.dim() {
@@ -188,21 +350,50 @@ impl Model {
         &self.metadata
     }
 
-    /// An error unless the model was trained for `target`.
+    /// Whether the model is target-conditioned (one network for several targets).
+    pub fn is_conditioned(&self) -> bool {
+        self.metadata.conditioned.is_some()
+    }
+
+    /// An error unless the model was trained for `target` (a conditioned model: among its trained targets).
     pub fn check_target(&self, target: Target) -> Result<(), ModelError> {
-        if self.metadata.target == target {
-            Ok(())
-        } else {
-            Err(ModelError::WrongTarget {
+        match &self.metadata.conditioned {
+            Some(c) if c.targets.contains(&target) => Ok(()),
+            Some(c) => Err(ModelError::NotTrainedFor {
+                trained: c.targets.clone(),
+                requested: target,
+            }),
+            None if self.metadata.target == target => Ok(()),
+            None => Err(ModelError::WrongTarget {
                 model: self.metadata.target,
                 requested: target,
-            })
+            }),
         }
     }
 
-    /// The policy's deterministic action for an observation.
+    /// The policy's deterministic action for an observation (a per-target model; a conditioned one needs its
+    /// target, [`Model::act_for`]).
     pub fn act(&self, observation: &Observation) -> Result<Action, ModelError> {
-        let y = self.mlp.predict(&observation.0)?;
+        if let Some(c) = &self.metadata.conditioned {
+            return Err(ModelError::NeedsTarget {
+                trained: c.targets.clone(),
+            });
+        }
+        self.output_action(self.mlp.predict(&observation.0)?)
+    }
+
+    /// The policy's deterministic action for an observation when uncovering `target`: a conditioned model reads the
+    /// target's one-hot after the observation; a per-target model refuses another target than its own.
+    pub fn act_for(&self, target: Target, observation: &Observation) -> Result<Action, ModelError> {
+        self.check_target(target)?;
+        if self.is_conditioned() {
+            self.output_action(self.mlp.predict_with(&observation.0, &one_hot(target))?)
+        } else {
+            self.act(observation)
+        }
+    }
+
+    fn output_action(&self, y: Vec<f32>) -> Result<Action, ModelError> {
         // tanh keeps every component in [-1, 1], so this cannot fail for finite weights and inputs.
         Action::in_space(self.metadata.action_space, &y).map_err(|e| {
             ModelError::Mlp(policy::mlp::MlpError::Invalid(format!(
@@ -214,7 +405,7 @@ impl Model {
     /// The model file's bytes (through the one codec, [`crate::model_codec`]).
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
         let params = self.mlp.parameters()?;
-        let sizes = layer_sizes(self.metadata.action_space.dim());
+        let sizes = self.metadata.expected_architecture();
         let shapes: Vec<([usize; 2], [usize; 1])> = (0..params.len())
             .map(|k| ([sizes[k + 1], sizes[k]], [sizes[k + 1]]))
             .collect();
@@ -255,7 +446,7 @@ impl Model {
             ));
         }
         let outputs = metadata.action_space.dim();
-        let sizes = layer_sizes(outputs);
+        let sizes = metadata.expected_architecture();
         let mut layers = Vec::new();
         for (k, (wname, bname)) in TENSOR_NAMES.iter().enumerate() {
             let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
@@ -263,12 +454,16 @@ impl Model {
             let bias = container.tensor(bname, &[fan_out])?;
             layers.push(LayerParameters { weight, bias });
         }
-        let mlp = Mlp::from_parameters(&layers, metadata.normalisation.clone(), outputs).map_err(
-            |e| match e {
-                policy::mlp::MlpError::Invalid(m) => model_file_error(CodecError::Tensors, m),
-                other => ModelError::Mlp(other),
-            },
-        )?;
+        let mlp = Mlp::from_parameters_with_inputs(
+            &layers,
+            metadata.normalisation.clone(),
+            metadata.input_width(),
+            outputs,
+        )
+        .map_err(|e| match e {
+            policy::mlp::MlpError::Invalid(m) => model_file_error(CodecError::Tensors, m),
+            other => ModelError::Mlp(other),
+        })?;
         Model::new(mlp, metadata)
     }
 }
@@ -310,7 +505,7 @@ fn check_metadata(m: &ModelMetadata) -> Result<(), ModelError> {
             m.format, m.format_version
         ));
     }
-    let sizes = layer_sizes(m.action_space.dim());
+    let sizes = m.expected_architecture();
     if m.architecture != sizes {
         return bad(format!(
             "architecture {:?}, this bedding runs {:?} for action space {}",
@@ -323,9 +518,30 @@ fn check_metadata(m: &ModelMetadata) -> Result<(), ModelError> {
             m.activations, ACTIVATIONS
         ));
     }
-    if m.inputs.len() != OBSERVATION_LEN
-        || m.inputs.iter().zip(OBSERVATION_NAMES).any(|(a, b)| a != b)
-    {
+    if let Some(c) = &m.conditioned {
+        let ordered: Vec<Target> = Target::ALL
+            .into_iter()
+            .filter(|t| c.targets.contains(t))
+            .collect();
+        if c.targets.is_empty() || ordered != c.targets {
+            return bad(format!(
+                "conditioned targets [{}] are not distinct targets in code order",
+                target_list(&c.targets)
+            ));
+        }
+        if m.target != c.targets[0] {
+            return bad(format!(
+                "target {} of a conditioned model is not its first trained target {}",
+                m.target, c.targets[0]
+            ));
+        }
+        if m.inputs != conditioned_input_names() {
+            return bad(format!(
+                "inputs {:?} are not the 12 observation components and the {ONE_HOT_LEN} of the target one-hot",
+                m.inputs
+            ));
+        }
+    } else if m.inputs != m.expected_inputs() {
         return bad(format!(
             "inputs {:?} are not the 12 observation components {:?}",
             m.inputs, OBSERVATION_NAMES

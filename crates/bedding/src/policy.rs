@@ -1,6 +1,8 @@
 //! The policies bedding evaluates and acts with, behind one trait, and the one loader of model files.
 //!
 //! - [`Model`] (a supervised MLP file, `bedding-mlp`): its deterministic action;
+//! - [`ConditionedPolicy`] (a target-conditioned MLP file): its deterministic action for the target asked for at
+//!   load time, or in an episode for the scene's target;
 //! - [`PpoPolicy`] (a PPO actor file, `bedding-ppo`): its squashed mean action, or with `sample` a draw from
 //!   ChaCha8 stream [`STREAM_PPO_SAMPLE`] of the episode's seed, as the reference's RLlib `compute_action`
 //!   (docs/REFERENCE.md §12);
@@ -10,7 +12,7 @@
 //!   the best rollout it found, the ceiling for a policy that sees only the observation.
 //!
 //! [`load_policy`] reads a model file of either format ([`ModelFile::read`], the one model-file codec
-//! dispatch) and checks the target the caller asked for.
+//! dispatch) and checks the target the caller asked for (a conditioned model needs one it was trained on).
 
 use std::path::Path;
 
@@ -105,10 +107,66 @@ impl Policy for Model {
         "model"
     }
     fn target(&self) -> Option<Target> {
-        Some(self.metadata().target)
+        (!self.is_conditioned()).then_some(self.metadata().target)
     }
     fn act(&self, observation: &Observation, _seed: u64) -> Result<Action, PolicyError> {
         Model::act(self, observation).map_err(|e| PolicyError(e.to_string()))
+    }
+}
+
+/// A target-conditioned model as a policy: [`Policy::act`] acts for the target chosen at load time, an episode
+/// ([`Policy::play`]) for its scene's target; either must be one of the model's trained targets. It serves
+/// several targets, so [`Policy::target`] is `None`.
+#[derive(Clone, Debug)]
+pub struct ConditionedPolicy {
+    model: Model,
+    target: Target,
+}
+
+impl ConditionedPolicy {
+    /// The policy of a conditioned `model` acting for `target`; refuses a per-target model or a target it was not
+    /// trained on.
+    pub fn new(
+        model: Model,
+        target: Target,
+    ) -> Result<ConditionedPolicy, crate::model::ModelError> {
+        if !model.is_conditioned() {
+            return Err(crate::model::ModelError::File(
+                crate::model_codec::CodecError::Metadata(
+                    "a conditioned policy needs a conditioned model".into(),
+                ),
+            ));
+        }
+        model.check_target(target)?;
+        Ok(ConditionedPolicy { model, target })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The target [`Policy::act`] acts for.
+    pub fn acting_for(&self) -> Target {
+        self.target
+    }
+}
+
+impl Policy for ConditionedPolicy {
+    fn name(&self) -> &'static str {
+        "model"
+    }
+    fn act(&self, observation: &Observation, _seed: u64) -> Result<Action, PolicyError> {
+        self.model
+            .act_for(self.target, observation)
+            .map_err(|e| PolicyError(e.to_string()))
+    }
+    fn play(&self, scene: &Scene, _episode: &EpisodeSeeds) -> Result<Played, PolicyError> {
+        let action = self
+            .model
+            .act_for(scene.spec.target, &scene.observation)
+            .map_err(|e| PolicyError(e.to_string()))?;
+        Ok(Played::of_rollout(&rollout(scene, &action)))
     }
 }
 
@@ -274,6 +332,24 @@ pub enum LoadError {
         /// The requested space.
         requested: ActionSpace,
     },
+    /// A conditioned model was loaded without a target ([`LoadOptions::target`]).
+    #[error("{path}: a conditioned model needs a target (one of {})", crate::model::target_list(.trained))]
+    NeedsTarget {
+        /// The path.
+        path: String,
+        /// Its trained targets.
+        trained: Vec<Target>,
+    },
+    /// A conditioned model was asked for a target it was not trained on.
+    #[error("{path}: the conditioned model was trained for {}, not {requested}", crate::model::target_list(.trained))]
+    NotTrainedFor {
+        /// The path.
+        path: String,
+        /// Its trained targets.
+        trained: Vec<Target>,
+        /// The requested target.
+        requested: Target,
+    },
     /// Sampling was asked for a deterministic (MLP) model ([`LoadOptions::sample`]).
     #[error("an MLP policy is deterministic: sampling needs a PPO model")]
     SampleNeedsPpo,
@@ -314,11 +390,23 @@ impl ModelFile {
         }
     }
 
-    /// The target the model was trained for.
+    /// The target the model was trained for (a conditioned model: the first of its trained targets).
     pub fn target(&self) -> Target {
         match self {
             ModelFile::Mlp(m) => m.metadata().target,
             ModelFile::Ppo(m) => m.metadata().target,
+        }
+    }
+
+    /// A conditioned model's trained targets; `None` for a per-target model.
+    pub fn conditioned_targets(&self) -> Option<&[Target]> {
+        match self {
+            ModelFile::Mlp(m) => m
+                .metadata()
+                .conditioned
+                .as_ref()
+                .map(|c| c.targets.as_slice()),
+            ModelFile::Ppo(_) => None,
         }
     }
 }
@@ -326,7 +414,8 @@ impl ModelFile {
 /// What [`load_policy`] checks and how the policy acts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LoadOptions {
-    /// Refuse a model trained for another target.
+    /// Refuse a model trained for another target; for a conditioned model, the target it acts for (required, and
+    /// one of its trained targets).
     pub target: Option<Target>,
     /// Sample PPO actions instead of taking the mean (an error for an MLP).
     pub sample: bool,
@@ -338,6 +427,15 @@ pub struct LoadOptions {
 pub fn load_policy(path: &Path, options: LoadOptions) -> Result<Box<dyn Policy>, LoadError> {
     match read_checked(path, options)? {
         ModelFile::Mlp(_) if options.sample => Err(LoadError::SampleNeedsPpo),
+        ModelFile::Mlp(m) if m.is_conditioned() => {
+            // `read_checked` refused a conditioned model without a trained target.
+            let target = options.target.expect("checked by read_checked");
+            let policy = ConditionedPolicy::new(m, target).map_err(|e| LoadError::Invalid {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+            Ok(Box::new(policy))
+        }
         ModelFile::Mlp(m) => Ok(Box::new(m)),
         ModelFile::Ppo(model) => Ok(Box::new(PpoPolicy {
             model,
@@ -350,7 +448,24 @@ pub fn load_policy(path: &Path, options: LoadOptions) -> Result<Box<dyn Policy>,
 /// [`load_policy`], which every loader shares).
 pub fn read_checked(path: &Path, options: LoadOptions) -> Result<ModelFile, LoadError> {
     let file = ModelFile::read(path)?;
-    if let Some(requested) = options.target
+    if let Some(trained) = file.conditioned_targets() {
+        match options.target {
+            None => {
+                return Err(LoadError::NeedsTarget {
+                    path: path.display().to_string(),
+                    trained: trained.to_vec(),
+                });
+            }
+            Some(requested) if !trained.contains(&requested) => {
+                return Err(LoadError::NotTrainedFor {
+                    path: path.display().to_string(),
+                    trained: trained.to_vec(),
+                    requested,
+                });
+            }
+            Some(_) => {}
+        }
+    } else if let Some(requested) = options.target
         && file.target() != requested
     {
         return Err(LoadError::WrongTarget {

@@ -37,6 +37,7 @@ fn provenance() -> DataProvenance {
         poses_holdout: 0,
         collect_seed: 1,
         collect_config_hash: "0".repeat(16),
+        files: Vec::new(),
     }
 }
 

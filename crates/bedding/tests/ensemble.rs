@@ -27,6 +27,7 @@ fn model(target: Target, seed: u64) -> Model {
         poses_holdout: 1,
         collect_seed: 1,
         collect_config_hash: "fedcba9876543210".into(),
+        files: Vec::new(),
     };
     let meta = ModelMetadata::new(
         target,

@@ -21,6 +21,7 @@ fn provenance() -> DataProvenance {
         poses_holdout: 1,
         collect_seed: 1,
         collect_config_hash: "fedcba9876543210".into(),
+        files: Vec::new(),
     }
 }
 

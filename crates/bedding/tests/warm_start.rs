@@ -58,6 +58,7 @@ fn write_model(path: &Path, seed: u64) {
         poses_holdout: 0,
         collect_seed: 1,
         collect_config_hash: "0".repeat(16),
+        files: Vec::new(),
     };
     let meta = ModelMetadata::new(
         Target::LowerLegs,

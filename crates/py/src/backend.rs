@@ -81,7 +81,9 @@ pub fn task_config(settings: &Settings) -> TaskConfig {
 /// The one-line message of a model that cannot be loaded as asked, naming the flag (as `bedding act` words it).
 fn load_error(e: LoadError) -> anyhow::Error {
     match e {
-        LoadError::WrongTarget { .. } => anyhow::anyhow!("{e} (--target)"),
+        LoadError::WrongTarget { .. }
+        | LoadError::NeedsTarget { .. }
+        | LoadError::NotTrainedFor { .. } => anyhow::anyhow!("{e} (--target)"),
         LoadError::SampleNeedsPpo => {
             anyhow::anyhow!("--sample needs a PPO model (an MLP policy is deterministic)")
         }
@@ -113,6 +115,10 @@ type OwnedPolicy = Box<dyn Policy + Send + Sync>;
 pub struct LoadedPolicy {
     deterministic: OwnedPolicy,
     sampling: Option<OwnedPolicy>,
+    /// The target it acts for (its own, or the one a conditioned model was loaded for).
+    target: Target,
+    /// A conditioned model's trained targets; `None` for a per-target model.
+    targets: Option<Vec<Target>>,
 }
 
 /// Reads and checks a model file as `bedding act --model PATH [--target T]` does (same messages); with `target`,
@@ -120,12 +126,27 @@ pub struct LoadedPolicy {
 pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
     // The library's loader checks the file and the target (and words the errors); the owned copy below is the same
     // file, read again, as a value a Python object can hold.
-    load_model_policy(path, target, false, None)?;
+    let checked = load_model_policy(path, target, false, None)?;
     let file = ModelFile::read(path).map_err(load_error)?;
+    let acting_for = checked.target();
+    let targets = file.conditioned_targets().map(<[Target]>::to_vec);
+    let requested = target.map(bedding::messages::parse_target).transpose()?;
+    let target = acting_for.or(requested).unwrap_or_else(|| file.target());
     Ok(match file {
+        ModelFile::Mlp(model) if model.is_conditioned() => LoadedPolicy {
+            deterministic: Box::new(
+                bedding::policy::ConditionedPolicy::new(model, target)
+                    .map_err(anyhow::Error::new)?,
+            ),
+            sampling: None,
+            target,
+            targets,
+        },
         ModelFile::Mlp(model) => LoadedPolicy {
             deterministic: Box::new(model),
             sampling: None,
+            target,
+            targets,
         },
         ModelFile::Ppo(model) => LoadedPolicy {
             deterministic: Box::new(PpoPolicy {
@@ -136,16 +157,21 @@ pub fn load_policy(path: &Path, target: Option<&str>) -> Result<LoadedPolicy> {
                 model,
                 sample: true,
             })),
+            target,
+            targets,
         },
     })
 }
 
 impl LoadedPolicy {
-    /// The target the model was trained for.
+    /// The target the policy acts for: the model's, or for a conditioned model the one it was loaded for.
     pub fn target(&self) -> Target {
-        self.deterministic
-            .target()
-            .expect("a model file names its target")
+        self.target
+    }
+
+    /// A conditioned model's trained targets (code order); `None` for a per-target model.
+    pub fn targets(&self) -> Option<&[Target]> {
+        self.targets.as_deref()
     }
 
     /// "mlp" or "ppo".

@@ -67,7 +67,9 @@ fn report_json(
             }
         }
     };
-    let target = policy.target().unwrap_or(config.target);
+    // A conditioned model serves several targets: it is evaluated on `target` (which its loader required).
+    let requested = target.map(bedding::messages::parse_target).transpose()?;
+    let target = policy.target().or(requested).unwrap_or(config.target);
     let report = evaluate_policy(
         &config.task(),
         target,

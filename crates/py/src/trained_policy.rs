@@ -18,10 +18,18 @@ pub struct PyPolicy {
 
 #[pymethods]
 impl PyPolicy {
-    /// The target the model was trained for.
+    /// The target the policy acts for: the model's, or for a conditioned model the one it was loaded for.
     #[getter]
     fn target(&self) -> &'static str {
         self.policy.target().name()
+    }
+
+    /// A conditioned model's trained targets (code order); None for a per-target model.
+    #[getter]
+    fn targets(&self) -> Option<Vec<&'static str>> {
+        self.policy
+            .targets()
+            .map(|t| t.iter().map(|t| t.name()).collect())
     }
 
     /// "mlp" (supervised) or "ppo".
@@ -56,7 +64,8 @@ impl PyPolicy {
     }
 }
 
-/// Reads a model file written by `bedding train` (either format); with `target`, refuses a model of another one.
+/// Reads a model file written by `bedding train` (either format); with `target`, refuses a model of another one. A
+/// conditioned model (trained on several targets) needs `target`, one of its trained targets, and acts for it.
 /// OSError if the file cannot be read, ValueError if it is not a valid model.
 #[pyfunction]
 #[pyo3(signature = (path, *, target=None))]

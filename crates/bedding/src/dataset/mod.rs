@@ -8,5 +8,5 @@ pub mod records;
 pub use file::{CollectFile, Complete, Opened, read_complete, read_partial, to_bytes};
 pub use records::{
     COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord, WarmStartRecord, fnv1a_hex,
-    pose_seed,
+    fnv1a_hex_of_parts, pose_seed,
 };

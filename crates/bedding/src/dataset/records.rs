@@ -184,8 +184,13 @@ pub fn pose_seed(seed: u64, k: u64) -> u64 {
 
 /// FNV-1a 64 of bytes, as 16 hex digits (config and data-file fingerprints).
 pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    fnv1a_hex_of_parts(&[bytes])
+}
+
+/// FNV-1a 64 (hex) of `parts`' bytes one after the other (as of their concatenation, without building it).
+pub fn fnv1a_hex_of_parts(parts: &[&[u8]]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
+    for &b in parts.iter().flat_map(|p| p.iter()) {
         h ^= b as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01B3);
     }

@@ -1,5 +1,10 @@
 //! Supervised training of the policy network on a collection file: read the file with the one reader, select the
 //! pairs, fit ([`policy::supervised::train`]), and write the `.safetensors` model plus its per-epoch log CSV.
+//!
+//! [`train_conditioned`] trains one target-conditioned model on several collection files ([`ConditionedJob`]): each
+//! file's pairs carry the one-hot of the file's target, the pair filter applies per file, and each file is split by
+//! pose on its own ([`policy::supervised::train_groups`]). Its rules: at least one file; no file twice (by path or
+//! by content); one file per target (pool one target's collections with `bedding merge` first); one action space.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -7,11 +12,11 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use policy::supervised::{EpochLog, Pair, TrainConfig, TrainStreams, Trained, train};
+use policy::supervised::{EpochLog, Pair, TrainConfig, TrainStreams, Trained, train, train_groups};
 use task::OutcomeKind;
 
-use crate::dataset::{RolloutRecord, fnv1a_hex, read_complete};
-use crate::model::{DataProvenance, Model, ModelMetadata};
+use crate::dataset::{RolloutRecord, fnv1a_hex, fnv1a_hex_of_parts, read_complete};
+use crate::model::{DataFile, DataProvenance, Model, ModelMetadata, one_hot};
 use crate::stop::StopToken;
 
 /// The training pairs of `records`: completed rollouts with reward strictly above `min_reward`, in file order;
@@ -23,6 +28,7 @@ pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: b
         .map(|r| Pair {
             pose: r.pose,
             observation: r.observation,
+            condition: Vec::new(),
             action: r.action.clone(),
             reward: r.reward.total,
         });
@@ -89,9 +95,194 @@ pub enum SupervisedError {
     /// The stop token was set; nothing was written.
     #[error("stopped before the last epoch; no model written")]
     Stopped,
+    /// The data files cannot train one conditioned model (a file twice, a target twice, mixed action spaces).
+    #[error("{0}")]
+    Data(String),
     /// Reading or writing a file failed.
     #[error(transparent)]
     Io(#[from] anyhow::Error),
+}
+
+/// What a conditioned training reads and writes: one model for the targets of several collection files.
+#[derive(Clone, Debug)]
+pub struct ConditionedJob {
+    /// The collection files, one per target, in the order given (the held-out split draws in this order).
+    pub data: Vec<PathBuf>,
+    /// The model file to write; the log goes beside it ([`super::log_path`]).
+    pub out: PathBuf,
+    /// The hyperparameters and the pair filter (applied per file).
+    pub config: TrainConfig,
+    /// Seed of the initialisation, split and shuffles.
+    pub seed: u64,
+}
+
+/// The streams of the training seed (the registry's ids).
+fn streams() -> TrainStreams {
+    TrainStreams {
+        init: task::seeds::STREAM_TRAIN_INIT,
+        split: task::seeds::STREAM_TRAIN_SPLIT,
+        shuffle: task::seeds::STREAM_TRAIN_SHUFFLE,
+    }
+}
+
+/// The file's name for provenance (its last path component).
+fn file_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Trains one target-conditioned model on `job.data` (the rules of the [module](self)) and writes `job.out` and
+/// its log; `on_epoch` sees each epoch's errors. The stop token is polled after every epoch.
+pub fn train_conditioned(
+    job: &ConditionedJob,
+    stop: &StopToken,
+    mut on_epoch: impl FnMut(&EpochLog) + Send,
+) -> Result<SupervisedOutcome, SupervisedError> {
+    let config = &job.config;
+    config.validate()?;
+    if job.data.is_empty() {
+        return Err(SupervisedError::Data(
+            "a conditioned model needs at least one data file".into(),
+        ));
+    }
+    if let Some(d) = job.data.iter().find(|d| **d == job.out) {
+        return Err(SupervisedError::OutIsData(d.clone()));
+    }
+    for (i, a) in job.data.iter().enumerate() {
+        if let Some(b) = job.data[..i].iter().find(|b| *b == a) {
+            return Err(SupervisedError::Data(format!(
+                "data file {} is given twice",
+                b.display()
+            )));
+        }
+    }
+    let log_file = super::log_path(&job.out);
+    crate::io::check_parent_dir(&job.out)?;
+    // Every file: its bytes' hash and its header, checked against the earlier files'.
+    let mut bytes: Vec<Vec<u8>> = Vec::with_capacity(job.data.len());
+    let mut files: Vec<(String, crate::dataset::Header)> = Vec::with_capacity(job.data.len());
+    let mut groups: Vec<Vec<Pair>> = Vec::with_capacity(job.data.len());
+    let mut records_per_file = Vec::with_capacity(job.data.len());
+    for path in &job.data {
+        let b =
+            std::fs::read(path).with_context(|| format!("cannot read data {}", path.display()))?;
+        let hash = fnv1a_hex(&b);
+        let complete = read_complete(path)?;
+        let header = complete.header;
+        for ((earlier_hash, earlier), earlier_path) in files.iter().zip(&job.data) {
+            if *earlier_hash == hash {
+                return Err(SupervisedError::Data(format!(
+                    "data files {} and {} hold the same collection (fnv1a {hash})",
+                    earlier_path.display(),
+                    path.display()
+                )));
+            }
+            if earlier.target == header.target {
+                return Err(SupervisedError::Data(format!(
+                    "data files {} and {} are both for target {}: give one file per target (pool one target's collections with bedding merge first)",
+                    earlier_path.display(),
+                    path.display(),
+                    header.target
+                )));
+            }
+            if earlier.action_space != header.action_space {
+                return Err(SupervisedError::Data(format!(
+                    "data files {} ({}) and {} ({}) act in different action spaces: a model acts in one",
+                    earlier_path.display(),
+                    earlier.action_space,
+                    path.display(),
+                    header.action_space
+                )));
+            }
+        }
+        // The pair filter applies per file; each pair reads its file's target as a one-hot.
+        let hot = one_hot(header.target);
+        let mut pairs = select_pairs(&complete.records, config.min_reward, config.best_per_pose);
+        for p in &mut pairs {
+            p.condition = hot.clone();
+        }
+        records_per_file.push(complete.records.len());
+        groups.push(pairs);
+        bytes.push(b);
+        files.push((hash, header));
+    }
+    let group_refs: Vec<&[Pair]> = groups.iter().map(Vec::as_slice).collect();
+    let records_total: usize = records_per_file.iter().sum();
+    let trained = train_groups(&group_refs, config, job.seed, streams(), |e| {
+        on_epoch(e);
+        if stop.is_requested() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .map_err(|e| match e {
+        policy::supervised::TrainError::TooFewPairs { .. } => SupervisedError::TooFewPairs {
+            data: job.data[0].clone(),
+            records: records_total,
+            source: e,
+        },
+        policy::supervised::TrainError::Stopped => SupervisedError::Stopped,
+        other => SupervisedError::Train(other),
+    })?;
+    let last = *trained.log.last().expect("at least one epoch");
+    let data_files: Vec<DataFile> = job
+        .data
+        .iter()
+        .zip(&files)
+        .zip(trained.groups.iter().zip(&records_per_file))
+        .map(|((path, (hash, header)), (g, &records))| DataFile {
+            name: file_name(path),
+            target: header.target,
+            file_fnv1a: hash.clone(),
+            records: records as u64,
+            pairs_selected: g.pairs as u64,
+            pairs_train: g.pairs_train as u64,
+            pairs_holdout: g.pairs_holdout as u64,
+            poses_train: g.poses_train as u64,
+            poses_holdout: g.poses_holdout as u64,
+            collect_seed: header.seed,
+            collect_config_hash: header.config_hash.clone(),
+        })
+        .collect();
+    let sum = |f: fn(&DataFile) -> u64| data_files.iter().map(f).sum::<u64>();
+    let parts: Vec<&[u8]> = bytes.iter().map(Vec::as_slice).collect();
+    let first = &files[0].1;
+    let data = DataProvenance {
+        file_fnv1a: fnv1a_hex_of_parts(&parts),
+        records: sum(|f| f.records),
+        pairs_selected: sum(|f| f.pairs_selected),
+        pairs_train: sum(|f| f.pairs_train),
+        pairs_holdout: sum(|f| f.pairs_holdout),
+        poses_train: sum(|f| f.poses_train),
+        poses_holdout: sum(|f| f.poses_holdout),
+        collect_seed: first.seed,
+        collect_config_hash: first.config_hash.clone(),
+        files: data_files,
+    };
+    let targets: Vec<human::Target> = files.iter().map(|(_, h)| h.target).collect();
+    let metadata = ModelMetadata::new(
+        first.target,
+        trained.mlp.input().clone(),
+        config.clone(),
+        job.seed,
+        data,
+        last.train_mse,
+        last.holdout_mse,
+    )
+    .in_space(first.action_space)
+    .conditioned_on(&targets);
+    let model = Model::new(trained.mlp.clone(), metadata)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", job.out.display()))?;
+    crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
+    crate::io::write_file(&log_file, log_csv(&trained.log).as_bytes())?;
+    Ok(SupervisedOutcome {
+        model,
+        trained,
+        records: records_total,
+        log_path: log_file,
+    })
 }
 
 /// Trains on `job.data` and writes `job.out` and its log; `on_epoch` sees each epoch's errors. The stop token is
@@ -114,12 +305,7 @@ pub fn train_supervised(
     let complete = read_complete(&job.data)?;
     let (header, records) = (complete.header, complete.records);
     let pairs = select_pairs(&records, config.min_reward, config.best_per_pose);
-    let streams = TrainStreams {
-        init: task::seeds::STREAM_TRAIN_INIT,
-        split: task::seeds::STREAM_TRAIN_SPLIT,
-        shuffle: task::seeds::STREAM_TRAIN_SHUFFLE,
-    };
-    let trained = train(&pairs, config, job.seed, streams, |e| {
+    let trained = train(&pairs, config, job.seed, streams(), |e| {
         on_epoch(e);
         if stop.is_requested() {
             ControlFlow::Break(())
@@ -148,6 +334,7 @@ pub fn train_supervised(
         poses_holdout: split.holdout_poses.len() as u64,
         collect_seed: header.seed,
         collect_config_hash: header.config_hash.clone(),
+        files: Vec::new(),
     };
     let metadata = ModelMetadata::new(
         header.target,

@@ -30,7 +30,8 @@ pub struct ActArgs {
     /// of --obs.
     #[arg(long, value_name = "FILE")]
     pub pose_file: Option<PathBuf>,
-    /// Refuse the model unless it was trained for this target.
+    /// Refuse the model unless it was trained for this target; a conditioned model (trained on several targets)
+    /// needs it and acts for it.
     #[arg(long)]
     pub target: Option<String>,
     /// For a PPO model, sample the action (seeded by --seed) instead of the mean.
@@ -42,7 +43,9 @@ pub struct ActArgs {
 pub(crate) fn load_error(e: bedding::policy::LoadError) -> anyhow::Error {
     use bedding::policy::LoadError;
     match e {
-        LoadError::WrongTarget { .. } => anyhow::anyhow!("{e} (--target)"),
+        LoadError::WrongTarget { .. }
+        | LoadError::NeedsTarget { .. }
+        | LoadError::NotTrainedFor { .. } => anyhow::anyhow!("{e} (--target)"),
         LoadError::WrongActionSpace { .. } => anyhow::anyhow!("{e} (--action-space)"),
         LoadError::SampleNeedsPpo => {
             anyhow::anyhow!("--sample needs a PPO model (an MLP policy is deterministic)")
@@ -98,7 +101,16 @@ pub fn run(config: Config, args: &ActArgs, json_output: bool) -> Result<ExitCode
         Some(config.rollout.action_space),
     )?;
     let action = model.act(&observation, config.seed)?;
-    let target = model.target().expect("a model file names its target");
+    // A conditioned model acts for --target (the loader refused it without one).
+    let requested = args
+        .target
+        .as_deref()
+        .map(bedding::messages::parse_target)
+        .transpose()?;
+    let target = model
+        .target()
+        .or(requested)
+        .expect("a model file names its target, a conditioned one needs --target");
     let pulls = action.pulls(&config.bed);
     let (grasp, release) = (pulls[0].grasp_m, pulls[0].release_m);
     if json_output {

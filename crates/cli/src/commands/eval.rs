@@ -49,8 +49,9 @@ pub struct EvalArgs {
     /// The policy to evaluate.
     #[arg(long, value_enum, default_value_t = PolicyArg::Model)]
     pub policy: PolicyArg,
-    /// Target: for a model, refuse it unless trained for this; for random and oracle, the target evaluated
-    /// (default: the config's).
+    /// Target: for a model, refuse it unless trained for this (a conditioned model needs it: the target it is
+    /// evaluated on, one of its trained targets); for random and oracle, the target evaluated (default: the
+    /// config's).
     #[arg(long)]
     pub target: Option<String>,
     /// Oracle budget per pose, rollouts (counted in whole generations of 8; the collection's 300).
@@ -150,7 +151,13 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
             }
         }
     };
-    let target = policy.target().unwrap_or(config.target);
+    // A conditioned model serves several targets: it is evaluated on --target (which its loader required).
+    let requested = args
+        .target
+        .as_deref()
+        .map(bedding::messages::parse_target)
+        .transpose()?;
+    let target = policy.target().or(requested).unwrap_or(config.target);
     if let Some(path) = &args.mcap {
         // Fail before evaluating, not after.
         bedding::io::check_parent_dir(path)?;

@@ -1,5 +1,5 @@
 //! `bedding train`: the supervised policy on a collection file, written as one `.safetensors` model plus a
-//! per-epoch log CSV beside it.
+//! per-epoch log CSV beside it; with several `--data` files, one target-conditioned model for their targets.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,7 +8,9 @@ use std::time::Instant;
 use anyhow::Result;
 use bedding::config::Config;
 use bedding::stop::StopToken;
-use bedding::train::supervised::{SupervisedJob, train_supervised};
+use bedding::train::supervised::{
+    ConditionedJob, SupervisedJob, train_conditioned, train_supervised,
+};
 use policy::supervised::TrainConfig;
 use serde_json::json;
 
@@ -56,10 +58,11 @@ impl Default for MlpFlags {
 /// What `bedding train --algo mlp` trains from and writes.
 #[derive(Clone, Debug)]
 pub struct TrainArgs {
-    /// The collection file (JSON Lines written by `bedding collect` or `bedding merge`).
-    pub data: PathBuf,
-    /// Where to write the model (default: the data file with extension .safetensors). The log goes beside it
-    /// with extension .train.csv.
+    /// The collection files (JSON Lines written by `bedding collect` or `bedding merge`): one trains a per-target
+    /// model, several one conditioned model.
+    pub data: Vec<PathBuf>,
+    /// Where to write the model (default: the data file with extension .safetensors; required with several data
+    /// files). The log goes beside it with extension .train.csv.
     pub out: Option<PathBuf>,
     /// The learner's settings.
     pub mlp: MlpFlags,
@@ -81,29 +84,48 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
     train_config
         .validate()
         .map_err(bedding::messages::train_error)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.data.with_extension("safetensors"));
-    if out == args.data {
-        anyhow::bail!("--out {} would overwrite the data file", out.display());
-    }
-    let job = SupervisedJob {
-        data: args.data.clone(),
-        out: out.clone(),
-        config: train_config.clone(),
-        seed: config.seed,
+    let (first, conditioned) = match args.data.as_slice() {
+        [] => anyhow::bail!("--algo mlp needs --data FILE (or use --algo ppo)"),
+        [one] => (one, false),
+        [first, ..] => (first, true),
     };
+    let out = match &args.out {
+        Some(out) => out.clone(),
+        None if conditioned => {
+            anyhow::bail!("several --data files train one conditioned model: name it with --out")
+        }
+        None => first.with_extension("safetensors"),
+    };
+    if args.data.contains(&out) {
+        anyhow::bail!("--out {} would overwrite a data file", out.display());
+    }
     let t0 = Instant::now();
-    let done = train_supervised(&job, &StopToken::new(), |_| {})
-        .map_err(bedding::messages::supervised_error)?;
+    let done = if conditioned {
+        let job = ConditionedJob {
+            data: args.data.clone(),
+            out: out.clone(),
+            config: train_config.clone(),
+            seed: config.seed,
+        };
+        train_conditioned(&job, &StopToken::new(), |_| {})
+    } else {
+        let job = SupervisedJob {
+            data: first.clone(),
+            out: out.clone(),
+            config: train_config.clone(),
+            seed: config.seed,
+        };
+        train_supervised(&job, &StopToken::new(), |_| {})
+    }
+    .map_err(bedding::messages::supervised_error)?;
     let seconds = t0.elapsed().as_secs_f64();
     let (model, trained, log_file) = (&done.model, &done.trained, &done.log_path);
     let last = *trained.log.last().expect("at least one epoch");
     let ms_per_step = seconds * 1e3 / trained.steps.max(1) as f64;
     let meta = model.metadata();
+    let targets = meta.conditioned.as_ref().map(|c| c.targets.clone());
     if json_output {
-        let v = json!({
+        let mut v = json!({
             "model": out.display().to_string(),
             "log": log_file.display().to_string(),
             "target": meta.target,
@@ -116,10 +138,36 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
             "final_holdout_mse": last.holdout_mse,
             "timing": { "seconds": seconds, "ms_per_step": ms_per_step },
         });
+        if let Some(t) = &targets {
+            // A conditioned model serves several targets: `target` is null, `targets` lists them.
+            v["target"] = serde_json::Value::Null;
+            v["targets"] = json!(t);
+        }
         println!("{v}");
     } else {
         let d = &meta.data;
-        println!("trained {} policy on {}", meta.target, args.data.display());
+        match &targets {
+            Some(t) => println!(
+                "trained conditioned policy for {} targets ({}) on {} data files",
+                t.len(),
+                bedding::model::target_list(t),
+                args.data.len()
+            ),
+            None => println!("trained {} policy on {}", meta.target, first.display()),
+        }
+        for f in &d.files {
+            println!(
+                "  file       {} ({}): {} selected of {} records; {} train on {} poses, {} held out on {} poses",
+                f.name,
+                f.target,
+                f.pairs_selected,
+                f.records,
+                f.pairs_train,
+                f.poses_train,
+                f.pairs_holdout,
+                f.poses_holdout
+            );
+        }
         println!(
             "  pairs      {} selected ({}) of {} records; {} train on {} poses, {} held out on {} poses",
             d.pairs_selected,

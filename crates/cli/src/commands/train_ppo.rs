@@ -53,11 +53,15 @@ pub struct TrainCli {
     /// The learner.
     #[arg(long, value_enum, default_value_t = Algo::Mlp)]
     pub algo: Algo,
-    /// The collection file (JSON Lines written by `bedding collect` or `bedding merge`; --algo mlp).
+    /// The collection file (JSON Lines written by `bedding collect` or `bedding merge`; --algo mlp). Repeat it to
+    /// train one target-conditioned model on several files: one file per target (pool one target's collections with
+    /// `bedding merge` first), no file twice, one action space; the model reads the observation and a one-hot of
+    /// the target, and the pair filter and the held-out split apply per file.
     #[arg(long, value_name = "FILE")]
-    pub data: Option<PathBuf>,
-    /// Where to write the model (mlp default: the data file with extension .safetensors; ppo default:
-    /// ppo-TARGET.safetensors). The log goes beside it with extension .train.csv, PPO checkpoints with .ckpt.json.
+    pub data: Vec<PathBuf>,
+    /// Where to write the model (mlp default: the data file with extension .safetensors, required with several
+    /// --data; ppo default: ppo-TARGET.safetensors). The log goes beside it with extension .train.csv, PPO
+    /// checkpoints with .ckpt.json.
     #[arg(long, value_name = "MODEL")]
     pub out: Option<PathBuf>,
     /// The supervised learner's flags.
@@ -90,18 +94,18 @@ pub struct TrainCli {
 pub fn dispatch(config: Config, args: &TrainCli, json_output: bool) -> Result<ExitCode> {
     match args.algo {
         Algo::Mlp => {
-            let Some(data) = args.data.clone() else {
+            if args.data.is_empty() {
                 anyhow::bail!("--algo mlp needs --data FILE (or use --algo ppo)");
-            };
+            }
             let mlp = TrainArgs {
-                data,
+                data: args.data.clone(),
                 out: args.out.clone(),
                 mlp: args.mlp.clone(),
             };
             super::train::run(config, &mlp, json_output)
         }
         Algo::Ppo => {
-            if args.data.is_some() {
+            if !args.data.is_empty() {
                 anyhow::bail!(
                     "--data is only used with --algo mlp (PPO simulates its own rollouts)"
                 );

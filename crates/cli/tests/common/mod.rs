@@ -81,6 +81,7 @@ pub fn random_model(target: Target, seed: u64) -> Model {
         poses_holdout: 0,
         collect_seed: 1,
         collect_config_hash: "0".repeat(16),
+        files: Vec::new(),
     };
     let meta = ModelMetadata::new(
         target,
@@ -91,5 +92,20 @@ pub fn random_model(target: Target, seed: u64) -> Model {
         0.0,
         None,
     );
+    Model::new(mlp, meta).unwrap()
+}
+
+/// A valid target-conditioned supervised model trained (placeholder provenance, untrained Glorot weights drawn from
+/// `seed`) for `targets`: 28 inputs, the observation then the target's one-hot.
+pub fn random_conditioned_model(targets: &[Target], seed: u64) -> Model {
+    let mlp = Mlp::glorot_with_inputs(
+        &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+        InputNormalisation::None,
+        bedding::model::CONDITIONED_INPUT_LEN,
+        4,
+    )
+    .unwrap();
+    let base = random_model(targets[0], seed);
+    let meta = base.metadata().clone().conditioned_on(targets);
     Model::new(mlp, meta).unwrap()
 }
