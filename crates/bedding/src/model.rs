@@ -70,7 +70,7 @@ pub struct Conditioning {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataFile {
-    /// The file's name (its last path component).
+    /// The file's path as given to the training.
     pub name: String,
     /// The target of the file's collection (from its header).
     pub target: Target,

@@ -294,7 +294,7 @@ fn training_on_two_collection_files_makes_one_conditioned_model_with_per_file_pr
     assert_eq!(data.files.len(), 2);
     assert_eq!(
         (data.files[0].name.as_str(), data.files[0].target),
-        ("legs.jsonl", Target::LowerLegs)
+        (b.display().to_string().as_str(), Target::LowerLegs)
     );
     assert_eq!(data.files[1].target, Target::LeftArm);
     for f in &data.files {
@@ -307,7 +307,7 @@ fn training_on_two_collection_files_makes_one_conditioned_model_with_per_file_pr
         (data.records, data.pairs_selected, data.pairs_train),
         (32, 16, 14)
     );
-    // The first file splits as it would alone (the split stream draws the files in order).
+    // Each file splits as it would alone (a fresh split stream per file).
     let alone = train_supervised(
         &SupervisedJob {
             data: b.clone(),

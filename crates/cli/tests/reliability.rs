@@ -463,6 +463,69 @@ fn cases() -> Vec<Case> {
         train.clone(),
     ));
     out.push(case("data (train)", "missing file", vec![], train.clone()));
+    // Several data files (a conditioned model): one per target, no file twice, one action space, and --out.
+    let mut legs_other_seed = legs.clone();
+    legs_other_seed.seed = 2;
+    let mut via = header(Target::LeftArm);
+    via.action_space = task::ActionSpace::ViaPoint;
+    let two = |a: String, b: String| vec![("d.jsonl", a.into_bytes()), ("e.jsonl", b.into_bytes())];
+    let train_two = args(&[
+        "train",
+        "--data",
+        "d.jsonl",
+        "--data",
+        "e.jsonl",
+        "--out",
+        "m.safetensors",
+        "--epochs",
+        "1",
+    ]);
+    out.push(case(
+        "data (train, several)",
+        "two files of one target",
+        two(good.clone(), data_text(&legs_other_seed)),
+        train_two.clone(),
+    ));
+    out.push(case(
+        "data (train, several)",
+        "two files in different action spaces",
+        two(good.clone(), {
+            let mut text = json_line(&via);
+            for p in 0..2 {
+                let mut r = record(p, 0);
+                r.action = vec![0.1, 0.2, -0.1, -0.2, 0.0, 0.3];
+                text += &json_line(&r);
+            }
+            text
+        }),
+        train_two.clone(),
+    ));
+    out.push(case(
+        "data (train, several)",
+        "the same collection twice",
+        two(good.clone(), good.clone()),
+        train_two.clone(),
+    ));
+    out.push(case(
+        "data (train, several)",
+        "one file given twice",
+        data(good.clone()),
+        args(&[
+            "train",
+            "--data",
+            "d.jsonl",
+            "--data",
+            "d.jsonl",
+            "--out",
+            "m.safetensors",
+        ]),
+    ));
+    out.push(case(
+        "data (train, several)",
+        "several files without --out",
+        two(good.clone(), data_text(&header(Target::LeftArm))),
+        args(&["train", "--data", "d.jsonl", "--data", "e.jsonl"]),
+    ));
     // Data files for merge.
     let mut a = legs.clone();
     a.shard = [0, 2];
@@ -543,6 +606,57 @@ fn cases() -> Vec<Case> {
         "missing file",
         vec![],
         args(&["eval", "--model", "none.safetensors"]),
+    ));
+    // A target-conditioned model (trained on left-arm and lower-legs) needs a --target it was trained on.
+    let conditioned = || {
+        vec![(
+            "c.safetensors",
+            common::random_conditioned_model(&[Target::LeftArm, Target::LowerLegs], 2)
+                .to_bytes()
+                .unwrap(),
+        )]
+    };
+    out.push(case(
+        "model",
+        "conditioned model without --target (act)",
+        conditioned(),
+        args(&["act", "--model", "c.safetensors", "--obs", OBS]),
+    ));
+    out.push(case(
+        "model",
+        "conditioned model without --target (eval)",
+        conditioned(),
+        args(&["eval", "--model", "c.safetensors", "--episodes", "1"]),
+    ));
+    out.push(case(
+        "model",
+        "conditioned model, a target it was not trained on",
+        conditioned(),
+        args(&[
+            "eval",
+            "--model",
+            "c.safetensors",
+            "--target",
+            "upper-body",
+            "--episodes",
+            "1",
+        ]),
+    ));
+    out.push(case(
+        "model",
+        "conditioned model in an ensemble",
+        [conditioned(), model()].concat(),
+        args(&[
+            "eval",
+            "--model",
+            "c.safetensors",
+            "--model",
+            "m.safetensors",
+            "--target",
+            "left-arm",
+            "--episodes",
+            "1",
+        ]),
     ));
     // Output paths.
     out.push(case(

@@ -7,8 +7,8 @@
 //!
 //! Conditioning: a pair may carry numbers appended to its observation ([`Pair::condition`], a target-conditioned
 //! policy's one-hot); the network then reads `12 + condition.len()` inputs. Pairs may come in groups (one per data
-//! file, [`train_groups`]): each group is split by pose on its own, the groups in order from the one split stream, so
-//! one group splits exactly as [`train`] splits it.
+//! file, [`train_groups`]): each group is split by pose on its own, from a fresh split stream of the seed, so each
+//! group holds out exactly the poses [`train`] on that group alone holds out.
 //!
 //! Determinism: the initialisation, the split and the shuffles draw from three ChaCha8 streams of the seed
 //! ([`TrainStreams`]), and all candle work runs on a private one-thread rayon
@@ -309,8 +309,8 @@ pub fn train(
 }
 
 /// Trains one network on several groups of pairs (one per data file): each group is split by pose on its own
-/// ([`split_by_pose`], the groups in order drawing from the one split stream), and the network learns from every
-/// group's training pairs. One group gives exactly what [`train`] gives. Pair indices in errors count across the
+/// ([`split_by_pose`] with a fresh split stream of the seed, so as a training on that group alone splits it), and
+/// the network learns from every group's training pairs. One group gives exactly what [`train`] gives. Pair indices in errors count across the
 /// groups in order.
 pub fn train_groups(
     groups: &[&[Pair]],
@@ -365,10 +365,11 @@ pub fn train_groups(
         rng.set_stream(s);
         rng
     };
-    let mut split_rng = stream(streams.split);
+    // Each group draws its split from a fresh split stream of the seed: it holds out the poses a training on that
+    // group alone would hold out.
     let splits: Vec<Split> = groups
         .iter()
-        .map(|g| split_by_pose(g, config.holdout_fraction, &mut split_rng))
+        .map(|g| split_by_pose(g, config.holdout_fraction, &mut stream(streams.split)))
         .collect();
     let group_splits = groups
         .iter()
@@ -628,9 +629,11 @@ mod tests {
             assert_eq!((g.pairs, g.pairs_train + g.pairs_holdout), (20, 20));
             assert_eq!(g.poses_holdout, 2, "each group holds out its own poses");
         }
-        // The first group splits as it would alone.
-        let alone = train(&a, &quick(1), 3, STREAMS, |_| ControlFlow::Continue(())).unwrap();
-        assert_eq!(alone.groups[0], t.groups[0]);
+        // Each group splits as it would alone.
+        for (k, g) in [&a, &b].into_iter().enumerate() {
+            let alone = train(g, &quick(1), 3, STREAMS, |_| ControlFlow::Continue(())).unwrap();
+            assert_eq!(alone.groups[0], t.groups[k]);
+        }
         let mut bad = b.clone();
         bad[3].condition.pop();
         let e = train_groups(&[&a, &bad], &quick(1), 3, STREAMS, |_| {

@@ -3,7 +3,8 @@
 //!
 //! [`train_conditioned`] trains one target-conditioned model on several collection files ([`ConditionedJob`]): each
 //! file's pairs carry the one-hot of the file's target, the pair filter applies per file, and each file is split by
-//! pose on its own ([`policy::supervised::train_groups`]). Its rules: at least one file; no file twice (by path or
+//! pose on its own, holding out the poses a per-target training of that file with the same seed holds out
+//! ([`policy::supervised::train_groups`]). Its rules: at least one file; no file twice (by path or
 //! by content); one file per target (pool one target's collections with `bedding merge` first); one action space.
 
 use std::collections::BTreeMap;
@@ -106,7 +107,8 @@ pub enum SupervisedError {
 /// What a conditioned training reads and writes: one model for the targets of several collection files.
 #[derive(Clone, Debug)]
 pub struct ConditionedJob {
-    /// The collection files, one per target, in the order given (the held-out split draws in this order).
+    /// The collection files, one per target, in the order given (each split by pose as a training on it alone
+    /// would split it).
     pub data: Vec<PathBuf>,
     /// The model file to write; the log goes beside it ([`super::log_path`]).
     pub out: PathBuf,
@@ -125,11 +127,10 @@ fn streams() -> TrainStreams {
     }
 }
 
-/// The file's name for provenance (its last path component).
+/// The file's name for provenance: its path as given (collections are often all named `collect.jsonl`, so the
+/// directory is kept).
 fn file_name(path: &std::path::Path) -> String {
-    path.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string())
+    path.display().to_string()
 }
 
 /// Trains one target-conditioned model on `job.data` (the rules of the [module](self)) and writes `job.out` and
