@@ -76,3 +76,32 @@ def test_bad_model_inputs_have_the_cli_messages(bedding_bin, tmp_path):
     with pytest.raises(ValueError) as excinfo:
         bedding.load_policy(model).act([0.0] * 11 + [float("nan")])
     assert str(excinfo.value) == expected
+
+
+def test_a_conditioned_model_acts_for_the_target_it_is_loaded_for(bedding_bin, tmp_path):
+    model = tmp_path / "conditioned.safetensors"
+    data = [REPO / "docs" / "results" / t / "collect.jsonl" for t in ("left-arm", "lower-legs")]
+    done = run_cli(
+        bedding_bin, "train", "--epochs", "2", "--data", str(data[0]), "--data", str(data[1]), "--out", str(model)
+    )
+    assert done.returncode == 0, done.stderr
+    obs = bedding.Scene.build(bedding.Config.default(), 4).observation
+    text = ",".join(str(x) for x in obs)
+    actions = {}
+    for target in ("left-arm", "lower-legs"):
+        policy = bedding.load_policy(model, target=target)
+        assert policy.target == target
+        assert policy.targets == ["left-arm", "lower-legs"]
+        done = run_cli(bedding_bin, "--json", "act", "--model", str(model), "--obs", text, "--target", target)
+        assert done.returncode == 0, done.stderr
+        cli = np.asarray(json.loads(done.stdout)["action"], dtype=np.float32)
+        actions[target] = policy.act(obs)
+        np.testing.assert_array_equal(actions[target], cli)
+    assert not np.array_equal(actions["left-arm"], actions["lower-legs"])
+    assert bedding.load_policy(RESULTS / "model.safetensors").targets is None
+    for target in (None, "upper-body"):
+        args = ["act", "--model", str(model), "--obs", text] + (["--target", target] if target else [])
+        expected = cli_error(bedding_bin, *args)
+        with pytest.raises(ValueError) as excinfo:
+            bedding.load_policy(model, target=target)
+        assert str(excinfo.value) == expected

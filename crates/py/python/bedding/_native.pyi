@@ -172,7 +172,11 @@ class Policy:
     """A trained model file of ``bedding train`` (supervised MLP or PPO)."""
 
     @property
-    def target(self) -> str: ...
+    def target(self) -> str:
+        """The target it acts for: the model's, or the one a conditioned model was loaded for."""
+    @property
+    def targets(self) -> list[str] | None:
+        """A conditioned model's trained targets (code order); None for a per-target model."""
     @property
     def kind(self) -> str:
         """ "mlp" or "ppo"."""
@@ -180,7 +184,8 @@ class Policy:
         """The action for a 12-number observation (``bedding act``)."""
 
 def load_policy(path: str | PathLike[str], *, target: str | None = None) -> Policy:
-    """Reads a model file (OSError if unreadable, ValueError if invalid or of another target)."""
+    """Reads a model file (OSError if unreadable, ValueError if invalid or of another target). A conditioned model
+    (``bedding train`` with several ``--data``) needs ``target``, one of its trained targets, and acts for it."""
 
 def collect(
     *,
