@@ -406,11 +406,13 @@ fn the_committed_twelve_wide_models_load_act_identically_and_resave_byte_identic
         let model = Model::from_bytes(&bytes).unwrap();
         assert!(!model.is_conditioned());
         assert_eq!(model.mlp().inputs(), 12);
-        assert_eq!(
-            model.to_bytes().unwrap(),
-            bytes,
-            "{path} re-saves byte for byte"
-        );
+        let resaved = model.to_bytes().unwrap();
+        assert_eq!(resaved, bytes, "{path} re-saves byte for byte");
+        // For hand checks (md5sum of the re-saved files against the committed ones).
+        if let Some(out) = std::env::var_os("BEDDING_RESAVE_DIR") {
+            let file = Path::new(&out).join(path.replace('/', "__"));
+            std::fs::write(file, &resaved).unwrap();
+        }
         let action = model.act(&observation()).unwrap();
         let got: Vec<String> = action
             .unit()
