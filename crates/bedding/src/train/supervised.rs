@@ -210,23 +210,14 @@ pub fn train_conditioned(
     }
     let group_refs: Vec<&[Pair]> = groups.iter().map(Vec::as_slice).collect();
     let records_total: usize = records_per_file.iter().sum();
-    let trained = train_groups(&group_refs, config, job.seed, streams(), |e| {
-        on_epoch(e);
-        if stop.is_requested() {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .map_err(|e| match e {
-        policy::supervised::TrainError::TooFewPairs { .. } => SupervisedError::TooFewPairs {
-            data: job.data[0].clone(),
-            records: records_total,
-            source: e,
-        },
-        policy::supervised::TrainError::Stopped => SupervisedError::Stopped,
-        other => SupervisedError::Train(other),
-    })?;
+    let trained = train_groups(
+        &group_refs,
+        config,
+        job.seed,
+        streams(),
+        polled(stop, &mut on_epoch),
+    )
+    .map_err(|e| fit_error(e, &job.data[0], records_total))?;
     let last = *trained.log.last().expect("at least one epoch");
     let data_files: Vec<DataFile> = job
         .data
@@ -274,16 +265,7 @@ pub fn train_conditioned(
     )
     .in_space(first.action_space)
     .conditioned_on(&targets);
-    let model = Model::new(trained.mlp.clone(), metadata)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", job.out.display()))?;
-    crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
-    crate::io::write_file(&log_file, log_csv(&trained.log).as_bytes())?;
-    Ok(SupervisedOutcome {
-        model,
-        trained,
-        records: records_total,
-        log_path: log_file,
-    })
+    write_outcome(&job.out, log_file, trained, metadata, records_total)
 }
 
 /// Trains on `job.data` and writes `job.out` and its log; `on_epoch` sees each epoch's errors. The stop token is
@@ -306,23 +288,14 @@ pub fn train_supervised(
     let complete = read_complete(&job.data)?;
     let (header, records) = (complete.header, complete.records);
     let pairs = select_pairs(&records, config.min_reward, config.best_per_pose);
-    let trained = train(&pairs, config, job.seed, streams(), |e| {
-        on_epoch(e);
-        if stop.is_requested() {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .map_err(|e| match e {
-        policy::supervised::TrainError::TooFewPairs { .. } => SupervisedError::TooFewPairs {
-            data: job.data.clone(),
-            records: records.len(),
-            source: e,
-        },
-        policy::supervised::TrainError::Stopped => SupervisedError::Stopped,
-        other => SupervisedError::Train(other),
-    })?;
+    let trained = train(
+        &pairs,
+        config,
+        job.seed,
+        streams(),
+        polled(stop, &mut on_epoch),
+    )
+    .map_err(|e| fit_error(e, &job.data, records.len()))?;
     let last = *trained.log.last().expect("at least one epoch");
     let split = &trained.split;
     let data = DataProvenance {
@@ -347,15 +320,58 @@ pub fn train_supervised(
         last.holdout_mse,
     )
     .in_space(header.action_space);
+    write_outcome(&job.out, log_file, trained, metadata, records.len())
+}
+
+/// The per-epoch callback of a fit: `on_epoch` sees each epoch, then the stop token is polled.
+fn polled<'a>(
+    stop: &'a StopToken,
+    on_epoch: &'a mut (impl FnMut(&EpochLog) + Send),
+) -> impl FnMut(&EpochLog) -> ControlFlow<()> + Send + 'a {
+    move |e| {
+        on_epoch(e);
+        if stop.is_requested() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// A fit's error as the training's: too few pairs names the (first) data file and its records.
+fn fit_error(
+    e: policy::supervised::TrainError,
+    data: &std::path::Path,
+    records: usize,
+) -> SupervisedError {
+    match e {
+        policy::supervised::TrainError::TooFewPairs { .. } => SupervisedError::TooFewPairs {
+            data: data.to_path_buf(),
+            records,
+            source: e,
+        },
+        policy::supervised::TrainError::Stopped => SupervisedError::Stopped,
+        other => SupervisedError::Train(other),
+    }
+}
+
+/// Writes the model of `trained` with `metadata` to `out` and its log to `log_path`.
+fn write_outcome(
+    out: &std::path::Path,
+    log_path: PathBuf,
+    trained: Trained,
+    metadata: ModelMetadata,
+    records: usize,
+) -> Result<SupervisedOutcome, SupervisedError> {
     let model = Model::new(trained.mlp.clone(), metadata)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", job.out.display()))?;
-    crate::io::write_file(&job.out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
-    crate::io::write_file(&log_file, log_csv(&trained.log).as_bytes())?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
+    crate::io::write_file(out, &model.to_bytes().map_err(anyhow::Error::new)?)?;
+    crate::io::write_file(&log_path, log_csv(&trained.log).as_bytes())?;
     Ok(SupervisedOutcome {
         model,
         trained,
-        records: records.len(),
-        log_path: log_file,
+        records,
+        log_path,
     })
 }
 
