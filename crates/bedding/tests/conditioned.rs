@@ -2,13 +2,15 @@
 //! the target). Their file round trip, their actions per target, their refusals, training on several collection
 //! files, and the per-target models' bytes and actions left unchanged by the generalised network.
 
+mod common;
+use common::provenance;
+
 use std::path::{Path, PathBuf};
 
 use bedding::collect::Limit;
 use bedding::dataset::{COLLECT_FORMAT, COLLECT_FORMAT_VERSION, Header, RolloutRecord};
 use bedding::model::{
-    CONDITIONED_INPUT_LEN, DataProvenance, Model, ModelError, ModelMetadata,
-    conditioned_input_names, one_hot,
+    CONDITIONED_INPUT_LEN, Model, ModelError, ModelMetadata, conditioned_input_names, one_hot,
 };
 use bedding::policy::{LoadError, LoadOptions, Policy, load_policy};
 use bedding::stop::StopToken;
@@ -27,21 +29,6 @@ fn dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn provenance() -> DataProvenance {
-    DataProvenance {
-        file_fnv1a: "0123456789abcdef".into(),
-        records: 10,
-        pairs_selected: 4,
-        pairs_train: 3,
-        pairs_holdout: 1,
-        poses_train: 3,
-        poses_holdout: 1,
-        collect_seed: 1,
-        collect_config_hash: "fedcba9876543210".into(),
-        files: Vec::new(),
-    }
 }
 
 /// An untrained conditioned model for `targets` (Glorot weights from `seed`).

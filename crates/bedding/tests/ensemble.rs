@@ -1,7 +1,10 @@
 //! The ensemble policy: the mean of its members' actions, members of one target only.
 
+mod common;
+use common::provenance;
+
 use bedding::ensemble::{Ensemble, EnsembleError};
-use bedding::model::{DataProvenance, Model, ModelMetadata};
+use bedding::model::{Model, ModelMetadata};
 use human::Target;
 use policy::mlp::{InputNormalisation, Mlp};
 use policy::supervised::TrainConfig;
@@ -17,18 +20,7 @@ fn model(target: Target, seed: u64) -> Model {
         4,
     )
     .unwrap();
-    let provenance = DataProvenance {
-        file_fnv1a: "0123456789abcdef".into(),
-        records: 10,
-        pairs_selected: 4,
-        pairs_train: 3,
-        pairs_holdout: 1,
-        poses_train: 3,
-        poses_holdout: 1,
-        collect_seed: 1,
-        collect_config_hash: "fedcba9876543210".into(),
-        files: Vec::new(),
-    };
+    let provenance = provenance();
     let meta = ModelMetadata::new(
         target,
         InputNormalisation::None,

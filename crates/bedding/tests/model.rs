@@ -1,6 +1,9 @@
 //! Model files: bitwise round trip, PyTorch-compatible layout, and refusal of every kind of damaged or foreign file.
 
-use bedding::model::{DataProvenance, MODEL_FORMAT_VERSION, Model, ModelMetadata};
+mod common;
+use common::provenance;
+
+use bedding::model::{MODEL_FORMAT_VERSION, Model, ModelMetadata};
 use bedding::model_codec::METADATA_KEY;
 use human::Target;
 use policy::mlp::{InputNormalisation, Mlp};
@@ -9,21 +12,6 @@ use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use task::Observation;
-
-fn provenance() -> DataProvenance {
-    DataProvenance {
-        file_fnv1a: "0123456789abcdef".into(),
-        records: 10,
-        pairs_selected: 4,
-        pairs_train: 3,
-        pairs_holdout: 1,
-        poses_train: 3,
-        poses_holdout: 1,
-        collect_seed: 1,
-        collect_config_hash: "fedcba9876543210".into(),
-        files: Vec::new(),
-    }
-}
 
 fn model(seed: u64, normalisation: InputNormalisation) -> Model {
     let mlp = Mlp::glorot(
