@@ -402,6 +402,78 @@ fn two_seeds_write_a_run_each_and_their_spread() {
     assert!(out.join("seed-2/RESULTS.md").is_file());
 }
 
+/// `--seeds 2 --seeds-ppo first`: the first seed trains PPO, the second runs everything else, and the spread says
+/// so; the second seed's supervised numbers are those of a run without PPO at that seed.
+#[test]
+fn ppo_on_the_first_seed_only_leaves_the_further_seeds_without_ppo() {
+    let dir = temp_dir("seeds-ppo");
+    let args = |extra: &[&'static str], out: &'static str| -> Vec<&'static str> {
+        let mut a = vec![
+            "reproduce",
+            "--targets",
+            "upper-body",
+            "--collect-rollouts",
+            "48",
+            "--episodes",
+            "3",
+            "--oracle-episodes",
+            "1",
+            "--min-reward",
+            "-1000",
+            "--supervised-presets",
+            "none",
+        ];
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["--out", out]);
+        a
+    };
+    ok(&bedding(
+        &dir,
+        &args(
+            &[
+                "--ppo-presets",
+                "tuned",
+                "--ppo-rollouts",
+                "32",
+                "--seeds",
+                "2",
+                "--seeds-ppo",
+                "first",
+            ],
+            "out",
+        ),
+    ));
+    let out = dir.join("out");
+    assert!(out.join("upper-body/ppo-tuned.safetensors").is_file());
+    assert!(
+        out.join("upper-body/eval-ppo-tuned-original.json")
+            .is_file()
+    );
+    assert!(out.join("seed-2/upper-body/eval-original.json").is_file());
+    assert!(!out.join("seed-2/upper-body/ppo-tuned.safetensors").exists());
+    assert!(
+        !out.join("seed-2/upper-body/eval-ppo-tuned-original.json")
+            .exists()
+    );
+    let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
+    let seeds = &md[md.find("## Seeds").unwrap()..];
+    assert!(seeds.contains("`--seeds-ppo first`"), "{seeds}");
+    let v = json(&out.join("results.json"));
+    assert_eq!(v["seeds"]["ppo_seeds"], "first");
+    let ppo = &v["seeds"]["targets"][0]["policies"]["PPO tuned"];
+    assert_eq!(ppo["per_seed_f1"].as_array().unwrap().len(), 1, "{ppo}");
+    // The second seed alone, with no PPO asked for, gives the same supervised evaluation.
+    ok(&bedding(&dir, &{
+        let mut a = vec!["--seed", "2"];
+        a.extend(args(&["--ppo-presets", "none"], "alone"));
+        a
+    }));
+    assert_eq!(
+        json(&dir.join("alone/upper-body/eval-original.json"))["episode_results"],
+        json(&out.join("seed-2/upper-body/eval-original.json"))["episode_results"]
+    );
+}
+
 #[test]
 fn bad_targets_and_budgets_are_one_line_errors() {
     let dir = temp_dir("bad");
@@ -433,6 +505,10 @@ fn bad_targets_and_budgets_are_one_line_errors() {
         (
             vec!["reproduce", "--seeds", "0", "--out", "o"],
             "--seeds must be at least 1",
+        ),
+        (
+            vec!["reproduce", "--seeds-ppo", "some", "--out", "o"],
+            "--seeds-ppo \"some\": expected all or first",
         ),
         (
             vec!["reproduce", "--supervised-presets", "bogus", "--out", "o"],

@@ -64,6 +64,51 @@ pub struct ReproduceJob {
     /// Master seeds the whole pipeline runs with, in order (at least one). The first writes into `out`, each
     /// further seed S into `out/seed-S`; with several, `out/RESULTS.md` and `out/results.json` end with their spread.
     pub seeds: Vec<u64>,
+    /// Which seeds train and evaluate the budget's PPO presets: all of them, or only the first (the further seeds
+    /// then run the supervised pipeline, the random floor and the oracle, which is a fraction of the cost).
+    pub ppo_seeds: PpoSeeds,
+}
+
+/// Which master seeds of a several-seed run train PPO (`bedding reproduce --seeds-ppo`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PpoSeeds {
+    /// Every seed runs the whole pipeline, PPO included.
+    #[default]
+    All,
+    /// Only the first seed trains PPO; the spread of the PPO rows then has that one value.
+    First,
+}
+
+impl PpoSeeds {
+    /// Parses `all` or `first`.
+    pub fn parse(name: &str) -> Result<PpoSeeds> {
+        match name {
+            "all" => Ok(PpoSeeds::All),
+            "first" => Ok(PpoSeeds::First),
+            other => anyhow::bail!("--seeds-ppo {other:?}: expected all or first"),
+        }
+    }
+
+    /// The budget seed `seed` runs with: `budget` itself, or without its PPO presets for a further seed when
+    /// only the first trains PPO.
+    pub fn budget_of(self, budget: &Budget, first_seed: u64, seed: u64) -> Budget {
+        match self {
+            PpoSeeds::First if seed != first_seed => Budget {
+                ppo_presets: Vec::new(),
+                ..budget.clone()
+            },
+            _ => budget.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for PpoSeeds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PpoSeeds::All => "all",
+            PpoSeeds::First => "first",
+        })
+    }
 }
 
 /// How a reproduction run ended.
@@ -114,7 +159,8 @@ pub fn reproduce(
                 out: out.clone(),
             });
         }
-        match reproduce_seed(job, &config, &out, stop, &mut progress)? {
+        let budget = job.ppo_seeds.budget_of(&job.budget, first_seed, seed);
+        match reproduce_seed(job, &budget, &config, &out, stop, &mut progress)? {
             Ok(results) => runs.push((seed, results)),
             Err(target) => return Ok(ReproduceEnd::Stopped { target }),
         }
@@ -125,14 +171,18 @@ pub fn reproduce(
         let md_path = job.out.join("RESULTS.md");
         let mut md = std::fs::read_to_string(&md_path)
             .with_context(|| format!("cannot read {}", md_path.display()))?;
-        md.push_str(&crate::report::seeds::seeds_markdown(&runs, &job.budget));
+        md.push_str(&crate::report::seeds::seeds_markdown(
+            &runs,
+            &job.budget,
+            job.ppo_seeds,
+        ));
         crate::io::write_file(&md_path, md.as_bytes())?;
         let json_path = job.out.join("results.json");
         let mut v: serde_json::Value = serde_json::from_slice(
             &std::fs::read(&json_path)
                 .with_context(|| format!("cannot read {}", json_path.display()))?,
         )?;
-        v["seeds"] = crate::report::seeds::seeds_json(&runs, &job.budget);
+        v["seeds"] = crate::report::seeds::seeds_json(&runs, &job.budget, job.ppo_seeds);
         crate::io::write_file(&json_path, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
     Ok(ReproduceEnd::Finished {
@@ -151,17 +201,18 @@ pub fn seed_dir(out: &Path, first_seed: u64, seed: u64) -> PathBuf {
     }
 }
 
-/// The pipeline of every target of `job` with `config`'s seed into `out`; the results, or the target that was
-/// stopped.
+/// The pipeline of every target of `job` with `budget` and `config`'s seed into `out`; the results, or the target
+/// that was stopped.
 fn reproduce_seed(
     job: &ReproduceJob,
+    budget: &Budget,
     config: &Config,
     out: &Path,
     stop: &StopToken,
     progress: &mut impl FnMut(PipelineEvent),
 ) -> Result<Result<Vec<TargetResult>, Target>> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let (budget, command) = (&job.budget, job.command.as_str());
+    let command = job.command.as_str();
     let t0 = Instant::now();
     let mut results = Vec::new();
     for (i, &target) in job.targets.iter().enumerate() {
@@ -192,4 +243,38 @@ fn reproduce_seed(
         )?;
     }
     Ok(Ok(results))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collect::CollectConfig;
+    use crate::pipeline::budget::BudgetRequest;
+
+    #[test]
+    fn with_ppo_on_the_first_seed_only_the_further_seeds_have_no_ppo_presets() {
+        let budget = Budget::new(&BudgetRequest::default(), &CollectConfig::default()).unwrap();
+        assert_eq!(budget.ppo_presets.len(), 2);
+        assert_eq!(PpoSeeds::First.budget_of(&budget, 1, 1), budget);
+        let further = PpoSeeds::First.budget_of(&budget, 1, 2);
+        assert!(further.ppo_presets.is_empty());
+        assert_eq!(
+            Budget {
+                ppo_presets: budget.ppo_presets.clone(),
+                ..further
+            },
+            budget,
+            "only the PPO presets differ"
+        );
+        assert_eq!(PpoSeeds::All.budget_of(&budget, 1, 2), budget);
+    }
+
+    #[test]
+    fn seeds_ppo_parses_all_and_first_and_names_the_flag_otherwise() {
+        assert_eq!(PpoSeeds::parse("all").unwrap(), PpoSeeds::All);
+        assert_eq!(PpoSeeds::parse("first").unwrap(), PpoSeeds::First);
+        let e = PpoSeeds::parse("some").unwrap_err().to_string();
+        assert!(e.starts_with("--seeds-ppo \"some\""), "{e}");
+        assert_eq!(PpoSeeds::First.to_string(), "first");
+    }
 }

@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 
 use serde_json::{Value, json};
 
+use crate::pipeline::PpoSeeds;
 use crate::pipeline::budget::Budget;
 use crate::pipeline::results::{EvalStats, TargetResult, ppo_of, supervised_of};
 
@@ -105,7 +106,11 @@ fn target_rows(
 }
 
 /// The RESULTS.md section of the spread over `runs` (seed, its results per target, the targets in the same order).
-pub fn seeds_markdown(runs: &[(u64, Vec<TargetResult>)], budget: &Budget) -> String {
+pub fn seeds_markdown(
+    runs: &[(u64, Vec<TargetResult>)],
+    budget: &Budget,
+    ppo_seeds: PpoSeeds,
+) -> String {
     let seeds: Vec<String> = runs.iter().map(|(s, _)| s.to_string()).collect();
     let mut md = String::new();
     let _ = writeln!(
@@ -119,6 +124,13 @@ pub fn seeds_markdown(runs: &[(u64, Vec<TargetResult>)], budget: &Budget) -> Str
          then each seed's value in seed order. Every seed has its own collection poses, training, evaluation poses \
          and oracle; the tables above are the first seed's, and seed S's own report is seed-S/RESULTS.md.\n"
     );
+    if ppo_seeds == PpoSeeds::First && !budget.ppo_presets.is_empty() && runs.len() > 1 {
+        let _ = writeln!(
+            md,
+            "PPO was trained on the first seed only (`--seeds-ppo first`), so its columns hold that one value; the \
+             further seeds ran the supervised pipeline, the random floor and the oracle.\n"
+        );
+    }
     let Some((_, first)) = runs.first() else {
         return md;
     };
@@ -142,9 +154,13 @@ pub fn seeds_markdown(runs: &[(u64, Vec<TargetResult>)], budget: &Budget) -> Str
     md
 }
 
-/// The `seeds` entry of results.json: the seeds, and per target and policy the mean, standard deviation and
-/// per-seed F1.
-pub fn seeds_json(runs: &[(u64, Vec<TargetResult>)], budget: &Budget) -> Value {
+/// The `seeds` entry of results.json: the seeds, which of them trained PPO (`ppo_seeds`: `all` or `first`), and
+/// per target and policy the mean, standard deviation and per-seed F1.
+pub fn seeds_json(
+    runs: &[(u64, Vec<TargetResult>)],
+    budget: &Budget,
+    ppo_seeds: PpoSeeds,
+) -> Value {
     let targets: Vec<Value> = runs
         .first()
         .map(|(_, first)| {
@@ -163,6 +179,7 @@ pub fn seeds_json(runs: &[(u64, Vec<TargetResult>)], budget: &Budget) -> Value {
         .unwrap_or_default();
     json!({
         "seeds": runs.iter().map(|(s, _)| *s).collect::<Vec<u64>>(),
+        "ppo_seeds": ppo_seeds.to_string(),
         "targets": targets,
     })
 }
@@ -195,7 +212,7 @@ mod tests {
             (1, vec![result(Target::UpperBody, Some(0.9), 0.98)]),
             (2, vec![result(Target::UpperBody, Some(0.8), 0.96)]),
         ];
-        let md = seeds_markdown(&runs, &budget());
+        let md = seeds_markdown(&runs, &budget(), PpoSeeds::All);
         assert!(
             md.contains("## Seeds (the whole pipeline with master seeds 1, 2)"),
             "{md}"
@@ -212,12 +229,44 @@ mod tests {
             "{md}"
         );
         assert!(md.contains("| 0.97 +- 0.01 (0.98, 0.96) |"), "{md}");
-        let v = seeds_json(&runs, &budget());
+        assert!(!md.contains("--seeds-ppo first"), "{md}");
+        let v = seeds_json(&runs, &budget(), PpoSeeds::All);
+        assert_eq!(v["ppo_seeds"], "all");
         assert_eq!(v["seeds"], json!([1, 2]));
         assert_eq!(v["targets"][0]["target"], "upper-body");
         assert_eq!(
             v["targets"][0]["policies"]["supervised"]["per_seed_f1"],
             json!([0.9, 0.8])
+        );
+    }
+
+    #[test]
+    fn ppo_on_the_first_seed_only_is_said_and_its_spread_is_that_one_value() {
+        let mut second = result(Target::UpperBody, Some(0.8), 0.96);
+        second.ppo.clear();
+        let runs = vec![
+            (1, vec![result(Target::UpperBody, Some(0.9), 0.98)]),
+            (2, vec![second]),
+        ];
+        let md = seeds_markdown(&runs, &budget(), PpoSeeds::First);
+        assert!(
+            md.contains("PPO was trained on the first seed only (`--seeds-ppo first`)"),
+            "{md}"
+        );
+        let rows = target_rows(&runs, 0, &budget());
+        let ppo: Vec<&Spread> = rows
+            .iter()
+            .filter(|(label, _)| label.starts_with("PPO "))
+            .map(|(_, s)| s)
+            .collect();
+        assert_eq!(ppo.len(), 2, "{rows:?}");
+        for s in ppo {
+            assert_eq!(s.values.len(), 1, "{s:?}");
+            assert_eq!(s.std(), None);
+        }
+        assert_eq!(
+            seeds_json(&runs, &budget(), PpoSeeds::First)["ppo_seeds"],
+            "first"
         );
     }
 }

@@ -14,7 +14,7 @@ use bedding::pipeline::budget::{Budget, BudgetRequest, parse_ppo_presets};
 use bedding::pipeline::paper::{paper_ppo_row, paper_row};
 use bedding::pipeline::results::ppo_of;
 use bedding::pipeline::supervised_presets::parse_supervised_presets;
-use bedding::pipeline::{ReproduceEnd, ReproduceJob, reproduce};
+use bedding::pipeline::{PpoSeeds, ReproduceEnd, ReproduceJob, reproduce};
 use bedding::report::markdown::f1_cell;
 use human::Target;
 use serde_json::json;
@@ -66,6 +66,10 @@ pub struct ReproduceArgs {
     /// into OUT/seed-S, and the spread over all of them at the end of OUT/RESULTS.md.
     #[arg(long, default_value_t = 1)]
     pub seeds: u64,
+    /// With --seeds: which seeds train PPO, all or first (the first only; the further seeds run the supervised
+    /// pipeline, the random floor and the oracle, and the spread's PPO columns hold the first seed's value).
+    #[arg(long, value_name = "WHICH", default_value = "all")]
+    pub seeds_ppo: String,
 }
 
 /// The budget the flags ask for, before the config's defaults fill it in.
@@ -138,6 +142,9 @@ pub fn command_line(
     if args.seeds != 1 {
         let _ = write!(c, " --seeds {}", args.seeds);
     }
+    if args.seeds_ppo != "all" {
+        let _ = write!(c, " --seeds-ppo {}", args.seeds_ppo);
+    }
     let _ = write!(c, " --out {}", args.out.display());
     c
 }
@@ -170,6 +177,7 @@ pub fn run(
         .map(|k| config.seed.checked_add(k))
         .collect::<Option<Vec<u64>>>()
         .ok_or_else(|| anyhow::anyhow!("--seeds {}: the seeds pass 2^64", args.seeds))?;
+    let ppo_seeds = PpoSeeds::parse(&args.seeds_ppo)?;
     let command = command_line(args, config_path, seed, config.rollout.action_space);
     let job = ReproduceJob {
         config,
@@ -178,6 +186,7 @@ pub fn run(
         out: args.out.clone(),
         command,
         seeds,
+        ppo_seeds,
     };
     let stop = StopFlags::register()?;
     let (results, total_s, results_md) =
@@ -266,6 +275,7 @@ mod tests {
             ppo_presets: vec!["paper".into(), "tuned".into()],
             ppo_rollouts: None,
             seeds: 1,
+            seeds_ppo: "all".into(),
         }
     }
 
@@ -279,6 +289,7 @@ mod tests {
             ppo_presets: vec!["tuned".into()],
             ppo_rollouts: Some(96),
             seeds: 3,
+            seeds_ppo: "first".into(),
             ..args(true)
         };
         assert_eq!(
@@ -290,7 +301,7 @@ mod tests {
             ),
             "bedding --config c.toml --seed 7 reproduce --targets left-arm,upper-body --quick \
              --oracle-episodes 4 --min-reward 50 --supervised-presets none --ppo-presets tuned --ppo-rollouts 96 \
-             --seeds 3 --out results"
+             --seeds 3 --seeds-ppo first --out results"
         );
         assert_eq!(
             command_line(&args(false), None, None, task::ActionSpace::Pull),
