@@ -347,12 +347,10 @@ fn one_target_writes_results_md_pictures_and_plots_and_a_rerun_resumes() {
     assert_eq!(eval_after["mean_f1"], eval_before["mean_f1"]);
 }
 
-/// `--seeds 2`: the second seed's whole run goes to OUT/seed-2, and OUT/RESULTS.md and results.json end with the
-/// spread, whose cells are the two runs' own numbers.
-#[test]
-fn two_seeds_write_a_run_each_and_their_spread() {
-    let dir = temp_dir("seeds");
-    let args = [
+/// The seed tests' run: upper-body only, 48 collection rollouts, 3 evaluation episodes, 2 oracle episodes, no
+/// supervised presets, then `extra` and `--out` `out`.
+fn small_run(extra: &[&'static str], out: &'static str) -> Vec<&'static str> {
+    let mut a = vec![
         "reproduce",
         "--targets",
         "upper-body",
@@ -366,13 +364,18 @@ fn two_seeds_write_a_run_each_and_their_spread() {
         "-1000",
         "--supervised-presets",
         "none",
-        "--ppo-presets",
-        "none",
-        "--seeds",
-        "2",
-        "--out",
-        "out",
     ];
+    a.extend_from_slice(extra);
+    a.extend_from_slice(&["--out", out]);
+    a
+}
+
+/// `--seeds 2`: the second seed's whole run goes to OUT/seed-2, and OUT/RESULTS.md and results.json end with the
+/// spread, whose cells are the two runs' own numbers.
+#[test]
+fn two_seeds_write_a_run_each_and_their_spread() {
+    let dir = temp_dir("seeds");
+    let args = small_run(&["--ppo-presets", "none", "--seeds", "2"], "out");
     ok(&bedding(&dir, &args));
     let out = dir.join("out");
     let f1 = |p: &Path| json(p)["mean_f1"].as_f64().unwrap();
@@ -407,29 +410,9 @@ fn two_seeds_write_a_run_each_and_their_spread() {
 #[test]
 fn ppo_on_the_first_seed_only_leaves_the_further_seeds_without_ppo() {
     let dir = temp_dir("seeds-ppo");
-    let args = |extra: &[&'static str], out: &'static str| -> Vec<&'static str> {
-        let mut a = vec![
-            "reproduce",
-            "--targets",
-            "upper-body",
-            "--collect-rollouts",
-            "48",
-            "--episodes",
-            "3",
-            "--oracle-episodes",
-            "1",
-            "--min-reward",
-            "-1000",
-            "--supervised-presets",
-            "none",
-        ];
-        a.extend_from_slice(extra);
-        a.extend_from_slice(&["--out", out]);
-        a
-    };
     ok(&bedding(
         &dir,
-        &args(
+        &small_run(
             &[
                 "--ppo-presets",
                 "tuned",
@@ -465,7 +448,7 @@ fn ppo_on_the_first_seed_only_leaves_the_further_seeds_without_ppo() {
     // The second seed alone, with no PPO asked for, gives the same supervised evaluation.
     ok(&bedding(&dir, &{
         let mut a = vec!["--seed", "2"];
-        a.extend(args(&["--ppo-presets", "none"], "alone"));
+        a.extend(small_run(&["--ppo-presets", "none"], "alone"));
         a
     }));
     assert_eq!(
