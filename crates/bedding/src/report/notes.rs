@@ -19,7 +19,9 @@ fn meets(f1: f64, paper_f1: f64) -> bool {
     (f1 * 100.0).round() >= (paper_f1 * 100.0).round()
 }
 
-/// The oracle's verdict: whether the data's own ceiling on these poses lies below the paper's cell.
+/// The oracle's verdict: where the search on each evaluation pose ends against the paper's cell. The oracle
+/// maximises the reward, not F1, so its reward bounds a policy's (up to the search's budget) but its F1 bounds
+/// nothing: a policy can reach a higher F1 at a lower reward.
 fn oracle_clause(
     r: &TargetResult,
     paper_f1: f64,
@@ -29,13 +31,15 @@ fn oracle_clause(
 ) -> String {
     let o = &r.oracle;
     let measured = format!(
-        "the oracle (CMA-ES on each evaluation pose itself, {} episodes of at most {} rollouts) reaches F1 {:.2}",
-        o.episodes, budget.oracle_rollouts, o.mean_f1
+        "the oracle (CMA-ES on each evaluation pose itself, {} episodes of at most {} rollouts) reaches F1 {:.2} \
+         at reward {:.1}",
+        o.episodes, budget.oracle_rollouts, o.mean_f1, o.mean_reward
     );
     if o.mean_f1 < paper_f1 {
         format!(
-            "{measured}, below the paper's cell: the task as simulated here (cloth, grasp, reward) is harder on \
-             these poses than the paper's, and no {learner} policy trained in it can be expected to reach the cell"
+            "{measured}, below the paper's cell: the oracle maximises the reward, not F1, so this is no ceiling on \
+             F1, but on these poses the reward as simulated here (cloth, grasp, reward) peaks at actions of lower F1 \
+             than the paper's, so a {learner} policy trained on it is not drawn toward the cell"
         )
     } else {
         format!(
@@ -233,7 +237,7 @@ mod tests {
             "{note}"
         );
         assert!(
-            note.contains("reaches F1 0.98, 0.04 above the best policy"),
+            note.contains("reaches F1 0.98 at reward 90.0, 0.04 above the best policy"),
             "{note}"
         );
         // Targets outside the paper's table get no comparison.
@@ -241,11 +245,11 @@ mod tests {
     }
 
     #[test]
-    fn a_supervised_note_blames_the_task_when_the_oracle_is_below_the_paper() {
+    fn a_note_says_an_oracle_below_the_paper_bounds_the_reward_not_f1() {
         let note =
             shortfall_note(&result(Target::RightLowerLeg, Some(0.3), 0.4), &budget()).unwrap();
         assert!(
-            note.contains("reaches F1 0.40, below the paper's cell"),
+            note.contains("reaches F1 0.40 at reward 90.0, below the paper's cell: the oracle maximises the reward, not F1"),
             "{note}"
         );
         let no_model = shortfall_note(&result(Target::LeftArm, None, 0.3), &budget()).unwrap();
