@@ -1,9 +1,11 @@
 //! Task-level convergence for one material and substep count (docs/PHYSICS.md, docs/SOLVER.md section 6 item 9).
 //!
 //! ```text
-//! cargo run --release -p task --example convergence_sweep -- STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS [DROP_SUBSTEPS] [--pinch] [--self-collision]
+//! cargo run --release -p task --example convergence_sweep -- STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS [DROP_SUBSTEPS] [--pinch] [--self-collision] [--settle-max-s=S]
 //! ```
 //!
+//! `--settle-max-s=S` sets `blanket.settle_max_s` (how long the blanket may settle after the reference's 1 s drop;
+//! 0 is the reference's drop alone) for every scene.
 //! With `--pinch`, the rollouts grasp by the local pinch (`rollout.grasp = "pinch"`) instead of the reference rule.
 //! `--self-collision` turns on `cloth.self_collision` (default thickness and friction) for the drop and every rollout.
 //!
@@ -35,9 +37,13 @@ fn main() {
     let all: Vec<String> = std::env::args().collect();
     let pinch = all.iter().any(|a| a == "--pinch");
     let self_collision = all.iter().any(|a| a == "--self-collision");
+    let settle_max_s: Option<f32> = all
+        .iter()
+        .find_map(|a| a.strip_prefix("--settle-max-s="))
+        .map(|s| s.parse().expect("--settle-max-s=S takes seconds"));
     let args: Vec<String> = all
         .into_iter()
-        .filter(|a| a != "--pinch" && a != "--self-collision")
+        .filter(|a| a != "--pinch" && a != "--self-collision" && !a.starts_with("--settle-max-s="))
         .collect();
     let stretch: f32 = arg(&args, 1, "stretch");
     let bend: f32 = arg(&args, 2, "bend");
@@ -51,6 +57,9 @@ fn main() {
         config.rollout.grasp = task::GraspRule::Pinch;
     }
     config.cloth.self_collision = self_collision;
+    if let Some(s) = settle_max_s {
+        config.blanket.settle_max_s = s;
+    }
     let drop_n: Option<u32> = (args.len() > 4).then(|| arg(&args, 4, "drop substeps"));
     if let Some(d) = drop_n {
         config.physics.drop_substeps = d;
@@ -110,7 +119,8 @@ fn main() {
         );
     }
     println!(
-        "stretch/shear {stretch} bend {bend} N {n} self-collision {self_collision}: mean diff {:.1} points, mean chaos floor {:.1} points, mean signed diff {:+.1} points",
+        "stretch/shear {stretch} bend {bend} N {n} self-collision {self_collision} settle_max_s {}: mean diff {:.1} points, mean chaos floor {:.1} points, mean signed diff {:+.1} points",
+        config.blanket.settle_max_s,
         sum_diff / 3.0,
         sum_floor / 3.0,
         sum_bias / 3.0
