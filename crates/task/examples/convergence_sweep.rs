@@ -17,20 +17,16 @@
 //! of covered-point counts between rollouts at N and 2N substeps from the same dropped blanket, and the chaos
 //! floor: the same difference at N between the exact start and a start moved 1 mm per vertex before the drop.
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
-use task::{Action, Scene, SceneSpec, TaskConfig, rollout};
+mod common;
+
+use common::{covered_counts, mean_abs_diff, random_actions};
+use task::{Scene, SceneSpec, TaskConfig};
 
 fn arg<T: std::str::FromStr>(args: &[String], i: usize, name: &str) -> T {
     args.get(i).and_then(|s| s.parse().ok()).unwrap_or_else(|| {
         eprintln!("usage: convergence_sweep STRETCH_SHEAR_M_PER_N BEND_M_PER_N SUBSTEPS ({name} missing or bad)");
         std::process::exit(2)
     })
-}
-
-fn mean_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32
 }
 
 fn main() {
@@ -64,18 +60,8 @@ fn main() {
     if let Some(d) = drop_n {
         config.physics.drop_substeps = d;
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(2024);
-    let actions: Vec<Action> = (0..40)
-        .map(|_| {
-            Action::new([0; 4].map(|_: i32| rng.random_range(-1.0f32..=1.0))).expect("in range")
-        })
-        .collect();
-    let counts = |s: &Scene| -> Vec<f32> {
-        actions
-            .par_iter()
-            .map(|a| rollout(s, a).covered.iter().filter(|&&c| c).count() as f32)
-            .collect()
-    };
+    let actions = random_actions(40, 2024);
+    let counts = |s: &Scene| covered_counts(s, &actions);
     let (mut sum_diff, mut sum_floor, mut sum_drop_diff, mut sum_bias) = (0.0, 0.0, 0.0, 0.0);
     for seed in [21u64, 22, 23] {
         let build = |jitter_m: f32| {

@@ -14,14 +14,10 @@
 //! points after 20 fixed random actions, beside the chaos floor of the default (the same difference between the exact
 //! start and a start moved 1 mm per vertex before the drop; docs/PHYSICS.md "Task-level convergence").
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
-use task::{Action, Scene, SceneSpec, TaskConfig, rms_speed_m_s, rollout};
+mod common;
 
-fn mean_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32
-}
+use common::{covered_counts, mean_abs_diff, random_actions};
+use task::{Scene, SceneSpec, TaskConfig, rms_speed_m_s};
 
 fn main() {
     let seeds: u64 = std::env::args()
@@ -29,18 +25,8 @@ fn main() {
         .map(|s| s.parse().expect("SEEDS is a count"))
         .unwrap_or(6);
     let config = TaskConfig::default();
-    let mut rng = ChaCha8Rng::seed_from_u64(2024);
-    let actions: Vec<Action> = (0..20)
-        .map(|_| {
-            Action::new([0; 4].map(|_: i32| rng.random_range(-1.0f32..=1.0))).expect("in range")
-        })
-        .collect();
-    let counts = |s: &Scene| -> Vec<f32> {
-        actions
-            .par_iter()
-            .map(|a| rollout(s, a).covered.iter().filter(|&&c| c).count() as f32)
-            .collect()
-    };
+    let actions = random_actions(20, 2024);
+    let counts = |s: &Scene| covered_counts(s, &actions);
     let build = |settle_max_s: f32, jitter_m: f32, seed: u64| {
         let mut c = config.clone();
         c.blanket.settle_max_s = settle_max_s;
