@@ -154,7 +154,7 @@ pub fn results_markdown(
     if budget.ppo_presets.is_empty() {
         let _ = writeln!(
             md,
-            "| PPO training rollouts per target and preset | none (--ppo-presets none) | {PAPER_PPO_ROLLOUTS} |"
+            "| PPO training rollouts per target and preset | none (--ppo-presets none, or a seed after the first with --seeds-ppo first) | {PAPER_PPO_ROLLOUTS} |"
         );
     }
     for &p in &budget.ppo_presets {
@@ -173,7 +173,8 @@ pub fn results_markdown(
 
     let _ = writeln!(md, "## Against the paper (original conditions)\n");
     let ppo_text = if budget.ppo_presets.is_empty() {
-        "PPO was not run (--ppo-presets none).".to_string()
+        "PPO was not run (--ppo-presets none, or a seed after the first with --seeds-ppo first)."
+            .to_string()
     } else {
         format!(
             "Paper PPO: its PPO policy (docs/REFERENCE.md §14.1, 100 trials, 5,000 training rollouts). Ours PPO: the \
@@ -609,7 +610,7 @@ mod tests {
         );
         assert!(
             md.contains(
-                "| PPO training rollouts per target and preset | none (--ppo-presets none) | 5000 |"
+                "| PPO training rollouts per target and preset | none (--ppo-presets none, or a seed after the first with --seeds-ppo first) | 5000 |"
             ),
             "{md}"
         );

@@ -20,8 +20,9 @@ fn meets(f1: f64, paper_f1: f64) -> bool {
 }
 
 /// The oracle's verdict: where the search on each evaluation pose ends against the paper's cell. The oracle
-/// maximises the reward, not F1, so its reward bounds a policy's (up to the search's budget) but its F1 bounds
-/// nothing: a policy can reach a higher F1 at a lower reward.
+/// maximises the reward, not F1, so its F1 bounds nothing (a policy can reach a higher F1 at a lower reward); and it
+/// is a budgeted search from the collection's start (the bed centre), so its reward bounds a policy's only as far
+/// as the search reaches: when a policy of the same run scores a higher reward on the same poses, the note says so.
 fn oracle_clause(
     r: &TargetResult,
     paper_f1: f64,
@@ -35,19 +36,49 @@ fn oracle_clause(
          at reward {:.1}",
         o.episodes, budget.oracle_rollouts, o.mean_f1, o.mean_reward
     );
-    if o.mean_f1 < paper_f1 {
-        format!(
-            "{measured}, below the paper's cell: the oracle maximises the reward, not F1, so this is no ceiling on \
-             F1, but on these poses the reward as simulated here (cloth, grasp, reward) peaks at actions of lower F1 \
-             than the paper's, so a {learner} policy trained on it is not drawn toward the cell"
-        )
-    } else {
-        format!(
+    if o.mean_f1 >= paper_f1 {
+        return format!(
             "{measured}, {:.2} above the best policy: the task is solvable on these poses, and the gap lies between \
              what a search finds per pose and what one {learner} policy generalises over poses",
             o.mean_f1 - best
-        )
+        );
     }
+    let verdict = match best_reward_policy(r) {
+        Some((name, e)) if e.mean_reward > o.mean_reward => format!(
+            "the {name} policy scores more on the same poses (reward {:.1}, F1 {:.2}), so the oracle's search stops \
+             short of the reward's maximum here and bounds nothing",
+            e.mean_reward, e.mean_f1
+        ),
+        _ => "no policy of this run scores a higher reward, so the run cannot tell whether the task is harder here \
+              or the search stops short (a search started at a policy's action instead: docs/beyond/BEYOND.md, \
+              \"Run-time planner\")"
+            .to_string(),
+    };
+    format!(
+        "{measured}, below the paper's cell; the oracle maximises the reward, not F1, from the bed centre with a \
+         budget, and {verdict}"
+    )
+}
+
+/// The policy of the run with the highest mean reward in the original conditions (the paper protocol, the
+/// supervised presets, the PPO presets), with its name.
+fn best_reward_policy(r: &TargetResult) -> Option<(String, &EvalStats)> {
+    let mut all: Vec<(String, &EvalStats)> = Vec::new();
+    if let Some(e) = &r.original {
+        all.push(("supervised (paper protocol)".into(), e));
+    }
+    for p in &r.supervised_presets {
+        if let Some(e) = &p.original {
+            all.push((format!("supervised {}", p.preset), e));
+        }
+    }
+    for p in &r.ppo {
+        if let Some(e) = &p.original {
+            all.push((format!("PPO {}", p.preset), e));
+        }
+    }
+    all.into_iter()
+        .max_by(|a, b| a.1.mean_reward.total_cmp(&b.1.mean_reward))
 }
 
 /// One evaluation's measured facts: F1, reward, clipped grasps and uncovered target points.
@@ -249,7 +280,12 @@ mod tests {
         let note =
             shortfall_note(&result(Target::RightLowerLeg, Some(0.3), 0.4), &budget()).unwrap();
         assert!(
-            note.contains("reaches F1 0.40 at reward 90.0, below the paper's cell: the oracle maximises the reward, not F1"),
+            note.contains("reaches F1 0.40 at reward 90.0, below the paper's cell; the oracle maximises the reward, not F1"),
+            "{note}"
+        );
+        // The fixture's policies score at most 52: none above the oracle's 90, so the note says the run cannot tell.
+        assert!(
+            note.contains("no policy of this run scores a higher reward"),
             "{note}"
         );
         let no_model = shortfall_note(&result(Target::LeftArm, None, 0.3), &budget()).unwrap();
@@ -258,6 +294,17 @@ mod tests {
             "{no_model}"
         );
         assert!(no_model.contains("paper protocol no model"), "{no_model}");
+    }
+
+    #[test]
+    fn a_note_says_when_a_policy_outscores_an_oracle_below_the_paper() {
+        let mut r = result(Target::RightLowerLeg, Some(0.3), 0.4);
+        r.ppo[1].original = Some(stats(0.35, 95.0));
+        let note = shortfall_note(&r, &budget()).unwrap();
+        assert!(
+            note.contains("the PPO tuned policy scores more on the same poses (reward 95.0, F1 0.35), so the oracle's search stops short"),
+            "{note}"
+        );
     }
 
     #[test]
