@@ -33,7 +33,8 @@ def main():
         results = json.load(f)
     if "seeds" not in results:
         sys.exit(f"{path}: no `seeds` (written by `bedding reproduce --seeds N` with N >= 2)")
-    print("| target | best variant (mean over the seeds) | mean +- std | per seed | paper's CMA-ES column | oracle per seed |")
+    heads = ["target", "best variant (mean over the seeds)", "mean +- std", "per seed", "paper's CMA-ES column"]
+    print("| " + " | ".join(heads + ["oracle per seed"]) + " |")
     print("|---|---|---|---|---|---|")
     for target in results["seeds"]["targets"]:
         policies = target["policies"]

@@ -14,6 +14,9 @@ use crate::pipeline::paper::{
 use crate::pipeline::results::{EvalStats, TargetResult, ppo_of, supervised_of};
 use crate::report::notes::{ppo_shortfall_note, shortfall_note};
 
+/// Why a run has no PPO: the flag that skips it, or a further seed of `--seeds-ppo first`.
+const NO_PPO_WHY: &str = "(--ppo-presets none, or a seed after the first with --seeds-ppo first)";
+
 /// The F1 cell of an evaluation: its mean F1 to two places, `-` without one.
 pub fn f1_cell(e: &Option<EvalStats>) -> String {
     e.as_ref()
@@ -154,7 +157,7 @@ pub fn results_markdown(
     if budget.ppo_presets.is_empty() {
         let _ = writeln!(
             md,
-            "| PPO training rollouts per target and preset | none (--ppo-presets none, or a seed after the first with --seeds-ppo first) | {PAPER_PPO_ROLLOUTS} |"
+            "| PPO training rollouts per target and preset | none {NO_PPO_WHY} | {PAPER_PPO_ROLLOUTS} |"
         );
     }
     for &p in &budget.ppo_presets {
@@ -173,8 +176,7 @@ pub fn results_markdown(
 
     let _ = writeln!(md, "## Against the paper (original conditions)\n");
     let ppo_text = if budget.ppo_presets.is_empty() {
-        "PPO was not run (--ppo-presets none, or a seed after the first with --seeds-ppo first)."
-            .to_string()
+        format!("PPO was not run {NO_PPO_WHY}.")
     } else {
         format!(
             "Paper PPO: its PPO policy (docs/REFERENCE.md §14.1, 100 trials, 5,000 training rollouts). Ours PPO: the \

@@ -63,21 +63,23 @@ fn oracle_clause(
 /// The policy of the run with the highest mean reward in the original conditions (the paper protocol, the
 /// supervised presets, the PPO presets), with its name.
 fn best_reward_policy(r: &TargetResult) -> Option<(String, &EvalStats)> {
-    let mut all: Vec<(String, &EvalStats)> = Vec::new();
-    if let Some(e) = &r.original {
-        all.push(("supervised (paper protocol)".into(), e));
-    }
-    for p in &r.supervised_presets {
-        if let Some(e) = &p.original {
-            all.push((format!("supervised {}", p.preset), e));
-        }
-    }
-    for p in &r.ppo {
-        if let Some(e) = &p.original {
-            all.push((format!("PPO {}", p.preset), e));
-        }
-    }
-    all.into_iter()
+    let protocol = r
+        .original
+        .iter()
+        .map(|e| ("supervised (paper protocol)".to_string(), e));
+    let presets = r.supervised_presets.iter().filter_map(|p| {
+        p.original
+            .as_ref()
+            .map(|e| (format!("supervised {}", p.preset), e))
+    });
+    let ppo = r.ppo.iter().filter_map(|p| {
+        p.original
+            .as_ref()
+            .map(|e| (format!("PPO {}", p.preset), e))
+    });
+    protocol
+        .chain(presets)
+        .chain(ppo)
         .max_by(|a, b| a.1.mean_reward.total_cmp(&b.1.mean_reward))
 }
 
