@@ -49,6 +49,7 @@ pub fn train_error(e: TrainError) -> anyhow::Error {
                 "batch_size" => "--batch-size",
                 "learning_rate" => "--learning-rate",
                 "epochs" => "--epochs",
+                "pairs_per_pose" => "--pairs-per-pose",
                 other => other,
             };
             anyhow!("invalid train config: {flag} {problem}")

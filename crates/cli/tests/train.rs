@@ -200,6 +200,21 @@ fn too_few_pairs_and_bad_flags_are_one_line_errors() {
         "--holdout is 1.5",
     );
     check(
+        &["train", "--data", p, "--pairs-per-pose", "3"],
+        "--pairs-per-pose is 3 without the best-per-pose filter",
+    );
+    check(
+        &[
+            "train",
+            "--data",
+            p,
+            "--best-per-pose",
+            "--pairs-per-pose",
+            "0",
+        ],
+        "--pairs-per-pose must be at least 1",
+    );
+    check(
         &["train", "--data", d.join("missing.jsonl").to_str().unwrap()],
         "cannot read data",
     );

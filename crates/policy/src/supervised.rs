@@ -73,8 +73,12 @@ pub struct TrainConfig {
     pub epsilon: f64,
     /// Pairs are kept when their reward is strictly above this, reward points (default: 90).
     pub min_reward: f32,
-    /// Keep only the best-rewarded action of each pose (default: false).
+    /// Keep only the best-rewarded actions of each pose (default: false).
     pub best_per_pose: bool,
+    /// With `best_per_pose`, how many of each pose's best actions are kept (default: 1). Left out of the model's
+    /// metadata at 1, so a model trained before the setting existed keeps its bytes.
+    #[serde(skip_serializing_if = "is_one")]
+    pub pairs_per_pose: u32,
     /// Standardise the inputs with the training statistics (default: false).
     pub standardise: bool,
     /// Fraction of the poses held out for validation, in [0, 1) (default: 0.1).
@@ -96,12 +100,18 @@ impl Default for TrainConfig {
             // The paper keeps pairs "with reward > 90".
             min_reward: 90.0,
             best_per_pose: false,
+            pairs_per_pose: 1,
             // The paper feeds the raw observation (docs/REFERENCE.md §8).
             standardise: false,
             // The paper states no split; one pose in ten measures generalisation to unseen poses.
             holdout_fraction: 0.1,
         }
     }
+}
+
+/// Serde's test for leaving [`TrainConfig::pairs_per_pose`] out at its default.
+fn is_one(n: &u32) -> bool {
+    *n == 1
 }
 
 /// Why training could not run.
@@ -186,6 +196,18 @@ impl TrainConfig {
                 format!("is {}, must be a positive number", self.epsilon),
             );
         }
+        if self.pairs_per_pose == 0 {
+            return bad("pairs_per_pose", "must be at least 1".into());
+        }
+        if self.pairs_per_pose > 1 && !self.best_per_pose {
+            return bad(
+                "pairs_per_pose",
+                format!(
+                    "is {} without the best-per-pose filter (it counts each pose's best actions)",
+                    self.pairs_per_pose
+                ),
+            );
+        }
         if !self.min_reward.is_finite() {
             return bad(
                 "min_reward",
@@ -201,9 +223,15 @@ impl TrainConfig {
         Ok(())
     }
 
-    /// The pair filter in words, for messages: `reward > 90` or `reward > 90, best per pose`.
+    /// The pair filter in words, for messages: `reward > 90`, `reward > 90, best per pose` or
+    /// `reward > 0, best 8 per pose`.
     pub fn filter_text(&self) -> String {
-        if self.best_per_pose {
+        if self.best_per_pose && self.pairs_per_pose > 1 {
+            format!(
+                "reward > {}, best {} per pose",
+                self.min_reward, self.pairs_per_pose
+            )
+        } else if self.best_per_pose {
             format!("reward > {}, best per pose", self.min_reward)
         } else {
             format!("reward > {}", self.min_reward)
@@ -819,6 +847,21 @@ mod tests {
                 },
                 "holdout_fraction",
             ),
+            (
+                TrainConfig {
+                    best_per_pose: true,
+                    pairs_per_pose: 0,
+                    ..TrainConfig::default()
+                },
+                "pairs_per_pose",
+            ),
+            (
+                TrainConfig {
+                    pairs_per_pose: 3,
+                    ..TrainConfig::default()
+                },
+                "pairs_per_pose",
+            ),
         ] {
             let e = cfg.validate().unwrap_err().to_string();
             assert!(e.contains(field), "{field}: {e}");
@@ -844,5 +887,22 @@ mod tests {
             (mean[0] - 3.0).abs() < 0.05 && std[0] < 0.1,
             "{mean:?} {std:?}"
         );
+    }
+
+    #[test]
+    fn pairs_per_pose_is_written_only_when_it_is_not_one() {
+        let paper = serde_json::to_value(TrainConfig::default()).unwrap();
+        assert!(paper.get("pairs_per_pose").is_none(), "{paper}");
+        let back: TrainConfig = serde_json::from_value(paper).unwrap();
+        assert_eq!(back.pairs_per_pose, 1);
+        let eight = TrainConfig {
+            best_per_pose: true,
+            pairs_per_pose: 8,
+            ..TrainConfig::default()
+        };
+        let v = serde_json::to_value(&eight).unwrap();
+        assert_eq!(v["pairs_per_pose"], 8);
+        assert_eq!(serde_json::from_value::<TrainConfig>(v).unwrap(), eight);
+        assert_eq!(eight.filter_text(), "reward > 90, best 8 per pose");
     }
 }

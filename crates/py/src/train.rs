@@ -20,7 +20,7 @@ use crate::progress::Reporter;
 /// raised by `progress`) stops the training after the epoch in progress, writes nothing, and raises.
 #[pyfunction]
 #[pyo3(signature = (data, *, out=None, epochs=100, batch_size=8, learning_rate=1e-3, min_reward=90.0,
-    best_per_pose=false, standardise=false, holdout=0.1, seed=None, config=None, progress=None))]
+    best_per_pose=false, pairs_per_pose=1, standardise=false, holdout=0.1, seed=None, config=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -31,6 +31,7 @@ pub fn train<'py>(
     learning_rate: f64,
     min_reward: f32,
     best_per_pose: bool,
+    pairs_per_pose: u32,
     standardise: bool,
     holdout: f64,
     seed: Option<u64>,
@@ -49,6 +50,7 @@ pub fn train<'py>(
         learning_rate,
         min_reward,
         best_per_pose,
+        pairs_per_pose,
         standardise,
         holdout_fraction: holdout,
         ..TrainConfig::default()

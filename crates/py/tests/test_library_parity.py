@@ -148,6 +148,13 @@ def test_a_bad_train_setting_names_the_flag(bedding_bin: Path, collections):
     assert str(caught.value) == message
 
 
+def test_pairs_per_pose_without_best_per_pose_is_refused_as_the_cli_refuses_it(bedding_bin: Path, collections):
+    message = cli_error(bedding_bin, "train", "--data", str(collections[0]), "--pairs-per-pose", "3")
+    with pytest.raises(ValueError) as caught:
+        bedding.train(collections[0], pairs_per_pose=3)
+    assert str(caught.value) == message
+
+
 PPO_FLAGS = {"target": "legs", "rollouts": 16, "batch_rollouts": 8, "ppo_epochs": 2}
 PPO_ARGS = ["--target", "legs", "--rollouts", "16", "--batch-rollouts", "8", "--ppo-epochs", "2"]
 

@@ -21,8 +21,14 @@ use crate::model::{DataFile, DataProvenance, Model, ModelMetadata, one_hot};
 use crate::stop::StopToken;
 
 /// The training pairs of `records`: completed rollouts with reward strictly above `min_reward`, in file order;
-/// with `best_per_pose`, only the best of each pose (the first of equal rewards), in pose order.
-pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: bool) -> Vec<Pair> {
+/// with `best_per_pose`, only the best `per_pose` of each pose (highest reward first, the earlier of equal rewards
+/// first), in pose order.
+pub fn select_pairs(
+    records: &[RolloutRecord],
+    min_reward: f32,
+    best_per_pose: bool,
+    per_pose: u32,
+) -> Vec<Pair> {
     let kept = records
         .iter()
         .filter(|r| r.outcome == OutcomeKind::Completed && r.reward.total > min_reward)
@@ -36,16 +42,29 @@ pub fn select_pairs(records: &[RolloutRecord], min_reward: f32, best_per_pose: b
     if !best_per_pose {
         return kept.collect();
     }
-    let mut best: BTreeMap<u64, Pair> = BTreeMap::new();
+    let mut by_pose: BTreeMap<u64, Vec<Pair>> = BTreeMap::new();
     for p in kept {
-        match best.get(&p.pose) {
-            Some(b) if b.reward >= p.reward => {}
-            _ => {
-                best.insert(p.pose, p);
-            }
-        }
+        by_pose.entry(p.pose).or_default().push(p);
     }
-    best.into_values().collect()
+    by_pose
+        .into_values()
+        .flat_map(|mut pairs| {
+            // A stable sort keeps file order among equal rewards.
+            pairs.sort_by(|a, b| b.reward.total_cmp(&a.reward));
+            pairs.truncate(per_pose as usize);
+            pairs
+        })
+        .collect()
+}
+
+/// The pairs of `records` under `config`'s filter ([`select_pairs`]).
+fn pairs_of(records: &[RolloutRecord], config: &TrainConfig) -> Vec<Pair> {
+    select_pairs(
+        records,
+        config.min_reward,
+        config.best_per_pose,
+        config.pairs_per_pose,
+    )
 }
 
 /// What a supervised training reads and writes.
@@ -199,7 +218,7 @@ pub fn train_conditioned(
         }
         // The pair filter applies per file; each pair reads its file's target as a one-hot.
         let hot = one_hot(header.target);
-        let mut pairs = select_pairs(&complete.records, config.min_reward, config.best_per_pose);
+        let mut pairs = pairs_of(&complete.records, config);
         for p in &mut pairs {
             p.condition = hot.clone();
         }
@@ -287,7 +306,7 @@ pub fn train_supervised(
         .with_context(|| format!("cannot read data {}", job.data.display()))?;
     let complete = read_complete(&job.data)?;
     let (header, records) = (complete.header, complete.records);
-    let pairs = select_pairs(&records, config.min_reward, config.best_per_pose);
+    let pairs = pairs_of(&records, config);
     let trained = train(
         &pairs,
         config,
@@ -383,4 +402,65 @@ pub fn log_csv(log: &[EpochLog]) -> String {
         let _ = writeln!(s, "{},{:e},{h}", e.epoch, e.train_mse);
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use task::{Counts, Reward};
+
+    /// A completed rollout of `pose` with reward `total`, its action's first number `tag` (to tell rollouts apart).
+    fn record(pose: u64, total: f32, tag: f32) -> RolloutRecord {
+        RolloutRecord {
+            pose,
+            pose_seed: pose,
+            generation: 0,
+            candidate: 0,
+            evaluation: 0,
+            observation: [0.0; 12],
+            action: vec![tag, 0.0, 0.0, 0.0],
+            reward: Reward {
+                total,
+                ..Reward::default()
+            },
+            counts: Counts::default(),
+            f1: 0.0,
+            outcome: OutcomeKind::Completed,
+            diverged_step: None,
+            clipped: false,
+        }
+    }
+
+    fn tags(pairs: &[Pair]) -> Vec<(u64, f32)> {
+        pairs.iter().map(|p| (p.pose, p.action[0])).collect()
+    }
+
+    #[test]
+    fn best_per_pose_keeps_each_poses_best_k_above_the_filter_highest_first_in_pose_order() {
+        let records = [
+            record(1, 50.0, 0.0),
+            record(0, 10.0, 1.0),
+            record(1, 80.0, 2.0),
+            record(0, 30.0, 3.0),
+            record(1, 80.0, 4.0), // ties the earlier 2.0: the earlier stays first
+            record(0, -5.0, 5.0), // below the filter
+            record(1, 60.0, 6.0),
+        ];
+        assert_eq!(
+            tags(&select_pairs(&records, 0.0, true, 2)),
+            [(0, 3.0), (0, 1.0), (1, 2.0), (1, 4.0)]
+        );
+        // One per pose is the best, the earlier of equal rewards.
+        assert_eq!(
+            tags(&select_pairs(&records, 0.0, true, 1)),
+            [(0, 3.0), (1, 2.0)]
+        );
+        // More than a pose has keeps all of its pairs above the filter.
+        assert_eq!(select_pairs(&records, 0.0, true, 10).len(), 6);
+        // Without best-per-pose the count is not read: every pair above the filter, file order.
+        assert_eq!(
+            tags(&select_pairs(&records, 40.0, false, 2)),
+            [(1, 0.0), (1, 2.0), (1, 4.0), (1, 6.0)]
+        );
+    }
 }

@@ -33,6 +33,9 @@ pub struct MlpFlags {
     /// Keep only the best action of each pose (mlp).
     #[arg(long)]
     pub best_per_pose: bool,
+    /// With --best-per-pose, keep each pose's best K actions instead of its best one (mlp).
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub pairs_per_pose: u32,
     /// Standardise the inputs with the training mean and standard deviation, stored in the model (mlp).
     #[arg(long)]
     pub standardise: bool,
@@ -49,6 +52,7 @@ impl Default for MlpFlags {
             learning_rate: 1e-3,
             min_reward: 90.0,
             best_per_pose: false,
+            pairs_per_pose: 1,
             standardise: false,
             holdout: 0.1,
         }
@@ -77,6 +81,7 @@ pub fn run(config: Config, args: &TrainArgs, json_output: bool) -> Result<ExitCo
         learning_rate: m.learning_rate,
         min_reward: m.min_reward,
         best_per_pose: m.best_per_pose,
+        pairs_per_pose: m.pairs_per_pose,
         standardise: m.standardise,
         holdout_fraction: m.holdout,
         ..TrainConfig::default()

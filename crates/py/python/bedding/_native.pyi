@@ -223,6 +223,7 @@ def train(
     learning_rate: float = 1e-3,
     min_reward: float = 90.0,
     best_per_pose: bool = False,
+    pairs_per_pose: int = 1,
     standardise: bool = False,
     holdout: float = 0.1,
     seed: int | None = None,
