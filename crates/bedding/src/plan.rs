@@ -8,6 +8,14 @@
 //! of the first generation (injected at the mean, as pycma's `inject`; `Cmaes::tell` accepts it), so the planner
 //! never returns a worse predicted outcome than the warm start's, and ties go to the warm start.
 //!
+//! With [`PlanConfig::mirror_start`], on a target that is its own mirror image ([`human::Target::mirror_image`]:
+//! lower-legs, upper-body, lower-body, entire-body) the plan first simulates the warm start and its mirror image
+//! across the bed's centre line (rollouts 0 and 1) and starts CMA-ES at the better of the two (the warm start on a
+//! tie), injected as candidate 0 of the first generation without simulating it again. Entire-body pulls have two
+//! mirror-image basins (towards either side of the bed) and a policy's action lies in one of them; the mirror is a
+//! second basin for one rollout (docs/beyond/BEYOND.md, "Mirror start"). On a one-sided target the mirrored pull
+//! serves the other side's target, and the option changes nothing.
+//!
 //! Budget: [`PlanBudget::Rollouts`] simulates exactly N rollouts (the last generation is cut to what is left and is
 //! not told, as nothing follows it) and is deterministic: the CMA-ES draws come from ChaCha8 stream
 //! [`STREAM_PLAN`] of the seed the caller passes, the rollouts of a generation run in parallel (rayon) and are
@@ -67,6 +75,11 @@ pub struct PlanConfig {
     pub population: u32,
     /// CMA-ES initial step size σ0, normalised action units.
     pub sigma0: f64,
+    /// On a two-sided target, also try the warm start's mirror image across the bed's centre line
+    /// ([`Action::mirrored`]) and start CMA-ES at the better of the two (`--mirror-start`; default off, as every
+    /// planner result recorded before it). Costs one rollout of the budget; no effect on a one-sided target.
+    #[serde(default)]
+    pub mirror_start: bool,
 }
 
 impl PlanConfig {
@@ -77,6 +90,7 @@ impl PlanConfig {
             budget,
             population: DEFAULT_PLAN_POPULATION,
             sigma0: if warm { WARM_SIGMA0 } else { COLD_SIGMA0 },
+            mirror_start: false,
         }
     }
 
@@ -167,7 +181,39 @@ pub fn plan(
     stop: &StopToken,
 ) -> Result<PlanResult, PlanError> {
     config.validate()?;
-    let x0: Vec<f64> = warm_start.unit().iter().map(|&v| v as f64).collect();
+    let started = Instant::now();
+    let mut best: Option<(Played, u32)> = None;
+    let mut warm: Option<Played> = None;
+    let mut rollouts = 0u32;
+    // The start of CMA-ES and, when it was simulated already (the mirror start), its rollout.
+    // A one-sided target's mirrored pull serves the other side's target: only a two-sided one tries it.
+    let target = scene.spec.target;
+    let (start, mut known_start) = if config.mirror_start && target.mirror_image() == target {
+        let room = match config.budget {
+            PlanBudget::Rollouts(n) => n.min(2) as usize,
+            PlanBudget::Seconds(_) => 2,
+        };
+        let starts = [*warm_start, warm_start.mirrored()];
+        let played: Vec<Played> = starts[..room]
+            .par_iter()
+            .map(|a| simulate(scene, a))
+            .collect();
+        for (j, p) in played.iter().enumerate() {
+            if best
+                .as_ref()
+                .is_none_or(|(b, _)| p.reward.total > b.reward.total)
+            {
+                best = Some((p.clone(), j as u32));
+            }
+        }
+        warm = Some(played[0].clone());
+        rollouts = room as u32;
+        let (chosen, index) = best.clone().expect("the warm start was simulated");
+        (starts[index as usize], Some(chosen))
+    } else {
+        (*warm_start, None)
+    };
+    let x0: Vec<f64> = start.unit().iter().map(|&v| v as f64).collect();
     // The collection's CMA-ES (CollectConfig::cmaes_config): pycma preset and criteria, bounds [-1, 1]^4.
     let cmaes_config = CmaesConfig {
         population: Some(config.population as usize),
@@ -177,10 +223,7 @@ pub fn plan(
     let mut es = Cmaes::new(&x0, config.sigma0, &cmaes_config)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(STREAM_PLAN);
-    let started = Instant::now();
-    let mut best: Option<(Played, u32)> = None;
-    let mut warm: Option<Played> = None;
-    let (mut rollouts, mut generations) = (0u32, 0u32);
+    let mut generations = 0u32;
     let lambda = config.population;
     let stop_reason = loop {
         let room = match config.budget {
@@ -204,19 +247,21 @@ pub fn plan(
         }
         let mut candidates = es.ask(&mut rng);
         if generations == 0 {
-            // pycma-style injection: the warm start is candidate 0 of the first generation.
+            // pycma-style injection: the start is candidate 0 of the first generation.
             candidates[0] = x0.clone();
         }
-        let n = room.min(lambda) as usize;
-        let actions = candidates[..n]
+        // The mirror start's first candidate was simulated before the loop: only the others are new.
+        let known: Vec<Played> = known_start.take().into_iter().collect();
+        let n = (room as usize).min(lambda as usize - known.len());
+        let actions = candidates[known.len()..known.len() + n]
             .iter()
             .map(|c| {
                 Action::from_f64(warm_start.space(), c)
                     .map_err(|e| PlanError::Action(e.to_string()))
             })
             .collect::<Result<Vec<Action>, PlanError>>()?;
-        let played: Vec<Played> = actions.par_iter().map(|a| simulate(scene, a)).collect();
-        for (j, p) in played.iter().enumerate() {
+        let new: Vec<Played> = actions.par_iter().map(|a| simulate(scene, a)).collect();
+        for (j, p) in new.iter().enumerate() {
             if rollouts == 0 && j == 0 {
                 warm = Some(p.clone());
             }
@@ -230,7 +275,8 @@ pub fn plan(
         }
         rollouts += n as u32;
         generations += 1;
-        if n < lambda as usize {
+        let played: Vec<Played> = known.into_iter().chain(new).collect();
+        if played.len() < lambda as usize {
             // A cut generation is the last: nothing would use its update.
             break PlanStop::Budget;
         }
@@ -327,11 +373,15 @@ mod tests {
 
     /// A coarse, fast scene (3 substeps, a 20 x 27 blanket).
     fn scene(seed: u64) -> Scene {
+        scene_of(Target::LowerLegs, seed)
+    }
+
+    fn scene_of(target: Target, seed: u64) -> Scene {
         let mut task = TaskConfig::default();
         task.physics.substeps = 3;
         task.grid.n_x = 20;
         task.grid.n_y = 27;
-        Scene::build(&task, SceneSpec::new(Target::LowerLegs), seed).unwrap()
+        Scene::build(&task, SceneSpec::new(target), seed).unwrap()
     }
 
     fn config(rollouts: u32) -> PlanConfig {
@@ -379,6 +429,60 @@ mod tests {
                 .install(|| plan(&s, &warm(), &config(16), 9, &StopToken::new()).unwrap())
         };
         assert_eq!(run(1), run(3));
+    }
+
+    fn mirrored_config(rollouts: u32) -> PlanConfig {
+        PlanConfig {
+            mirror_start: true,
+            ..config(rollouts)
+        }
+    }
+
+    #[test]
+    fn a_mirror_start_tries_the_mirror_second_and_is_never_worse_than_either_start() {
+        let s = scene(2);
+        let r = plan(&s, &warm(), &mirrored_config(16), 7, &StopToken::new()).unwrap();
+        let (w, m) = (simulate(&s, &warm()), simulate(&s, &warm().mirrored()));
+        assert_eq!(r.warm_start, w);
+        assert!(r.best.reward.total >= w.reward.total.max(m.reward.total));
+        if r.best_rollout == 1 {
+            assert_eq!(r.best, m);
+        }
+        // 2 starts, 7 new candidates beside the injected start, then the cut second generation's 7.
+        assert_eq!(
+            (r.rollouts, r.generations, r.stop),
+            (16, 2, PlanStop::Budget)
+        );
+    }
+
+    #[test]
+    fn a_mirror_start_keeps_the_budget_exact_and_the_thread_count_irrelevant() {
+        let s = scene(3);
+        let one = plan(&s, &warm(), &mirrored_config(1), 1, &StopToken::new()).unwrap();
+        assert_eq!(
+            (one.rollouts, one.generations, one.best),
+            (1, 0, one.warm_start.clone())
+        );
+        let two = plan(&s, &warm(), &mirrored_config(2), 1, &StopToken::new()).unwrap();
+        assert_eq!((two.rollouts, two.generations), (2, 0));
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| plan(&s, &warm(), &mirrored_config(11), 9, &StopToken::new()).unwrap())
+        };
+        let r = run(1);
+        assert_eq!((r.rollouts, r.generations), (11, 2));
+        assert_eq!(r, run(3));
+    }
+
+    #[test]
+    fn a_mirror_start_changes_nothing_on_a_one_sided_target() {
+        let s = scene_of(Target::LeftArm, 4);
+        let plain = plan(&s, &warm(), &config(12), 5, &StopToken::new()).unwrap();
+        let mirrored = plan(&s, &warm(), &mirrored_config(12), 5, &StopToken::new()).unwrap();
+        assert_eq!(plain, mirrored);
     }
 
     #[test]

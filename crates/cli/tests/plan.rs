@@ -135,11 +135,14 @@ fn plan_is_never_worse_than_its_warm_start_and_independent_of_threads() {
             "2",
             "--plan-rollouts",
             "8",
+            "--plan-population",
+            "4",
             "--json",
         ],
     );
     assert_eq!(eval["policy"], "plan");
     assert_eq!(eval["rollouts"], 16);
     assert_eq!(eval["plan"]["budget"]["rollouts"], 8);
+    assert_eq!(eval["plan"]["population"], 4);
     assert_eq!(eval["model"], "m.safetensors");
 }

@@ -822,6 +822,12 @@ fn cases() -> Vec<Case> {
         vec![],
         args(&["eval", "--policy", "plan", "--plan-rollouts", "0"]),
     ));
+    out.push(case(
+        "budget",
+        "plan population below 3 (eval)",
+        vec![],
+        args(&["eval", "--policy", "plan", "--plan-population", "2"]),
+    ));
     // Two collects.
     let mut locked = case(
         "lock",

@@ -142,6 +142,17 @@ impl Target {
         Target::ALL.get(usize::from(code)).copied()
     }
 
+    /// The target reflected across the body's midline: right and left swap (right-arm <-> left-arm, ...); the
+    /// four two-sided targets (lower-legs, upper-body, lower-body, entire-body) are their own mirror image.
+    pub fn mirror_image(self) -> Target {
+        match self.code() {
+            // Codes 0-5 are the right side's targets, 6-11 the same targets on the left, in the same order.
+            c @ 0..=5 => Target::ALL[usize::from(c) + 6],
+            c @ 6..=11 => Target::ALL[usize::from(c) - 6],
+            _ => self,
+        }
+    }
+
     /// The parts whose points are targets (docs/REFERENCE.md section 4, "target parts").
     pub fn parts(self) -> &'static [Part] {
         use Part::*;
@@ -290,6 +301,31 @@ mod tests {
         assert_eq!(Target::from_code(16), None);
         let paper: Vec<u8> = Target::PAPER.iter().map(|t| t.code()).collect();
         assert_eq!(paper, [4, 8, 12, 13, 14, 15]);
+    }
+
+    #[test]
+    fn the_mirror_image_swaps_right_and_left_parts_and_keeps_two_sided_targets() {
+        let swapped = |name: String| {
+            name.replace("Right", "\0")
+                .replace("Left", "Right")
+                .replace('\0', "Left")
+        };
+        for t in Target::ALL {
+            let m = t.mirror_image();
+            assert_eq!(m.mirror_image(), t);
+            let mut want: Vec<String> = t
+                .parts()
+                .iter()
+                .map(|p| swapped(format!("{p:?}")))
+                .collect();
+            let mut got: Vec<String> = m.parts().iter().map(|p| format!("{p:?}")).collect();
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "{t}");
+        }
+        assert_eq!(Target::LeftArm.mirror_image(), Target::RightArm);
+        assert_eq!(Target::RightLowerLeg.mirror_image(), Target::LeftLowerLeg);
+        assert_eq!(Target::EntireBody.mirror_image(), Target::EntireBody);
     }
 
     #[test]

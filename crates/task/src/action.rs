@@ -161,6 +161,21 @@ impl Action {
         bed.unit_to_m(self.unit[0], self.unit[1])
     }
 
+    /// The action reflected across the bed's long centre line (x = 0): every point's x component negated, y kept.
+    /// The bed is symmetric about that line, and so is a supine person up to the pose's randomisation, so the mirror
+    /// of a good pull is a natural second guess (the planner's `mirror_start`, docs/beyond/BEYOND.md).
+    pub fn mirrored(&self) -> Action {
+        let mut unit = self.unit;
+        // Components alternate x, y in every space (ActionSpace's component names).
+        for x in unit.iter_mut().step_by(2) {
+            *x = -*x;
+        }
+        Action {
+            space: self.space,
+            unit,
+        }
+    }
+
     /// The release point of the first pull on the bed plane, metres.
     pub fn release_m(&self, bed: &Bed) -> [f32; 2] {
         self.pulls(bed)[0].release_m
@@ -280,6 +295,28 @@ mod tests {
         let bed = Bed::default();
         assert_eq!(a.grasp_m(&bed), [0.44, -1.05]);
         assert_eq!(a.release_m(&bed), [0.22, 0.525]);
+    }
+
+    #[test]
+    fn the_mirror_negates_every_x_and_keeps_every_y_in_every_space() {
+        let bed = Bed::default();
+        let pull = Action::new([0.5, -0.25, -1.0, 0.75]).unwrap();
+        let m = pull.mirrored();
+        assert_eq!(m.unit(), &[-0.5, -0.25, 1.0, 0.75]);
+        assert_eq!(m.grasp_m(&bed), [-0.22, -0.2625]);
+        assert_eq!(m.mirrored(), pull);
+        let via = Action::in_space(ActionSpace::ViaPoint, &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]).unwrap();
+        assert_eq!(via.mirrored().unit(), &[-0.1, 0.2, -0.3, 0.4, -0.5, 0.6]);
+        let two = Action::in_space(
+            ActionSpace::TwoPulls,
+            &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8],
+        )
+        .unwrap();
+        assert_eq!(
+            two.mirrored().unit(),
+            &[-0.1, 0.2, -0.3, 0.4, -0.5, 0.6, -0.7, 0.8]
+        );
+        assert_eq!(two.mirrored().space(), ActionSpace::TwoPulls);
     }
 
     #[test]

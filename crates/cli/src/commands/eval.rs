@@ -64,6 +64,13 @@ pub struct EvalArgs {
     /// without).
     #[arg(long)]
     pub plan_sigma0: Option<f64>,
+    /// Planner CMA-ES population for --policy plan, candidates per generation (the collection's 8).
+    #[arg(long, default_value_t = bedding::plan::DEFAULT_PLAN_POPULATION)]
+    pub plan_population: u32,
+    /// For --policy plan: also try the warm start's mirror image across the bed's centre line and search from the
+    /// better of the two (one rollout of the budget).
+    #[arg(long)]
+    pub plan_mirror_start: bool,
     /// For a PPO model, sample the action (as the reference's RLlib evaluation) instead of the mean.
     #[arg(long)]
     pub sample: bool,
@@ -102,6 +109,8 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
             if let Some(s) = args.plan_sigma0 {
                 c.sigma0 = s;
             }
+            c.population = args.plan_population;
+            c.mirror_start = args.plan_mirror_start;
             c.validate()
                 .map_err(|e| anyhow::anyhow!("{}", e.to_string().replacen("--", "--plan-", 1)))
                 .map(|()| c)
@@ -226,8 +235,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         v["episode_results"] = serde_json::to_value(&report.episodes)?;
         v["timing"] = json!({ "seconds": seconds });
         if let Some(c) = &plan_config {
-            v["plan"] =
-                json!({ "budget": c.budget, "population": c.population, "sigma0": c.sigma0 });
+            v["plan"] = json!({ "budget": c.budget, "population": c.population, "sigma0": c.sigma0, "mirror_start": c.mirror_start });
         }
         println!("{v}");
     } else {

@@ -46,6 +46,10 @@ pub struct PlanArgs {
     /// CMA-ES population, rollouts per generation (run in parallel).
     #[arg(long, default_value_t = bedding::plan::DEFAULT_PLAN_POPULATION)]
     pub population: u32,
+    /// Also try the warm start's mirror image across the bed's centre line and search from the better of the two
+    /// (one rollout of the budget).
+    #[arg(long)]
+    pub mirror_start: bool,
 }
 
 /// The planner settings of the flags.
@@ -56,6 +60,7 @@ fn plan_config(args: &PlanArgs) -> Result<PlanConfig> {
     };
     let mut c = PlanConfig::new(budget, args.model.is_some());
     c.population = args.population;
+    c.mirror_start = args.mirror_start;
     if let Some(s) = args.sigma0 {
         c.sigma0 = s;
     }
@@ -119,6 +124,7 @@ pub fn run(mut config: Config, args: &PlanArgs, json_output: bool) -> Result<Exi
             "deterministic": matches!(plan_config.budget, PlanBudget::Rollouts(_)),
             "population": plan_config.population,
             "sigma0": plan_config.sigma0,
+            "mirror_start": plan_config.mirror_start,
             "best": played_json(&result.best, &config),
             "warm_start": played_json(&result.warm_start, &config),
             "best_rollout": result.best_rollout,
@@ -197,8 +203,10 @@ fn text(
         .collect::<Vec<_>>()
         .join(", ");
     let mut s = format!(
-        "plan target {target}, {person}, {start}, budget {budget}, sigma0 {}, population {}\n",
-        c.sigma0, c.population
+        "plan target {target}, {person}, {start}, budget {budget}, sigma0 {}, population {}{}\n",
+        c.sigma0,
+        c.population,
+        if c.mirror_start { ", mirror start" } else { "" }
     );
     s += &line("warm start", &r.warm_start);
     s += &line("best", &r.best);
