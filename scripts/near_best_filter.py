@@ -11,12 +11,14 @@ the completed rollouts that the filter keeps, in file order:
 
 With `--solved -inf` every pose keeps its cloud within DELTA. `--relative F` instead keeps, on every pose, the rollouts
 whose reward is at least (1 - F) times the pose's best (a cloud that shrinks with the best reward). `--cap K` keeps at
-most a pose's K best of what the filter kept (the earlier of equal rewards first).
+most a pose's K best of what the filter kept (the earlier of equal rewards first). `--only T,...` applies the filter
+to those targets' collections alone: every other collection keeps each pose's best above 0 (the committed filter).
 
 Training on the copies with `bedding train --min-reward 0` (no `--best-per-pose`) then learns from exactly those pairs.
 
 Usage: scripts/near_best_filter.py --delta 1 --out OUTDIR FILE...   (from the repository root)
        scripts/near_best_filter.py --relative 0.01 --out OUTDIR FILE...
+       scripts/near_best_filter.py --solved=-inf --delta 2 --only entire-body --out OUTDIR FILE...
 """
 
 import argparse
@@ -65,6 +67,7 @@ def main():
     ap.add_argument("--relative", type=float, help="keep rewards >= (1 - F) x the pose's best, on every pose")
     ap.add_argument("--solved", type=float, default=90.0, help="a pose is solved when its best reward is above this")
     ap.add_argument("--cap", type=int, help="keep at most each pose's K best of what the filter kept")
+    ap.add_argument("--only", help="comma-separated targets the filter applies to (default: every collection's)")
     ap.add_argument("--out", required=True, help="directory for the copies (created; existing copies are refused)")
     ap.add_argument("files", nargs="+")
     a = ap.parse_args()
@@ -84,8 +87,16 @@ def main():
         if os.path.exists(target) or any(t == target for t, _, _ in collections):
             sys.exit(f"error: {target} exists or two files are for target {header['target']}; choose another --out")
         collections.append((target, header, lines))
+    only = None if a.only is None else set(a.only.split(","))
+    named = {header["target"] for _, header, _ in collections}
+    if only is not None and not only <= named:
+        sys.exit(f"error: --only names {', '.join(sorted(only - named))}, which no given collection is for")
     for target, header, lines in collections:
-        kept = kept_lines(lines[1:], a.delta, a.solved, a.relative, a.cap)
+        if only is None or header["target"] in only:
+            kept = kept_lines(lines[1:], a.delta, a.solved, a.relative, a.cap)
+        else:
+            # Each pose's best above 0: no pose counts as solved.
+            kept = kept_lines(lines[1:], 0.0, float("inf"))
         with open(target + ".part", "w") as f:
             f.write("\n".join([lines[0]] + kept) + "\n")
         os.replace(target + ".part", target)
