@@ -418,17 +418,22 @@ mod tests {
         assert_eq!(one.best.action, warm().unit());
     }
 
+    /// The plan of `scene` from [`warm`] with seed 9, on a pool of `threads` threads.
+    fn plan_on_threads(threads: usize, scene: &Scene, config: &PlanConfig) -> PlanResult {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| plan(scene, &warm(), config, 9, &StopToken::new()).unwrap())
+    }
+
     #[test]
     fn the_plan_does_not_depend_on_the_thread_count() {
         let s = scene(4);
-        let run = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| plan(&s, &warm(), &config(16), 9, &StopToken::new()).unwrap())
-        };
-        assert_eq!(run(1), run(3));
+        assert_eq!(
+            plan_on_threads(1, &s, &config(16)),
+            plan_on_threads(3, &s, &config(16))
+        );
     }
 
     fn mirrored_config(rollouts: u32) -> PlanConfig {
@@ -465,16 +470,9 @@ mod tests {
         );
         let two = plan(&s, &warm(), &mirrored_config(2), 1, &StopToken::new()).unwrap();
         assert_eq!((two.rollouts, two.generations), (2, 0));
-        let run = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| plan(&s, &warm(), &mirrored_config(11), 9, &StopToken::new()).unwrap())
-        };
-        let r = run(1);
+        let r = plan_on_threads(1, &s, &mirrored_config(11));
         assert_eq!((r.rollouts, r.generations), (11, 2));
-        assert_eq!(r, run(3));
+        assert_eq!(r, plan_on_threads(3, &s, &mirrored_config(11)));
     }
 
     #[test]
