@@ -16,6 +16,14 @@
 //! second basin for one rollout (docs/beyond/BEYOND.md, "Mirror start"). On a one-sided target the mirrored pull
 //! serves the other side's target, and the option changes nothing.
 //!
+//! With [`PlanConfig::cold_restart`], when half the budget is spent (or CMA-ES stops by itself before) and no rollout
+//! so far has a positive reward, the rest of the budget goes to the collection's own search: a fresh CMA-ES at the
+//! collection's start mean with its σ0 ([`CollectConfig::start_mean`], [`COLD_SIGMA0`]), the start injected as the
+//! first candidate of its first generation, the draws continuing on the same stream. A policy whose pull drags the
+//! blanket off the body can leave its search on the plateau of pulls that change nothing (reward 0), where the
+//! collection's start is a better guess (docs/beyond/BEYOND.md, "Cold restart"). At most one restart; the best
+//! rollout is kept across it, so the plan is still never worse than its warm start.
+//!
 //! Budget: [`PlanBudget::Rollouts`] simulates exactly N rollouts (the last generation is cut to what is left and is
 //! not told, as nothing follows it) and is deterministic: the CMA-ES draws come from ChaCha8 stream
 //! [`STREAM_PLAN`] of the seed the caller passes, the rollouts of a generation run in parallel (rayon) and are
@@ -36,7 +44,7 @@ use serde::{Deserialize, Serialize};
 use task::seeds::STREAM_PLAN;
 use task::{Action, ActionSpace, Observation, Scene, rollout};
 
-use crate::collect::MAX_POPULATION;
+use crate::collect::{CollectConfig, MAX_POPULATION};
 use crate::policy::{EpisodeSeeds, Played, Policy, PolicyError};
 use crate::stop::StopToken;
 
@@ -80,6 +88,12 @@ pub struct PlanConfig {
     /// planner result recorded before it). Costs one rollout of the budget; no effect on a one-sided target.
     #[serde(default)]
     pub mirror_start: bool,
+    /// When half the budget is spent, or CMA-ES stops by itself before, and no rollout so far has a positive
+    /// reward, spend the rest on the collection's own search: CMA-ES restarted at its start mean with its σ0 ([`CollectConfig::start_mean`],
+    /// [`COLD_SIGMA0`]; `--cold-restart`, default off). A warm start whose search found nothing better than a pull
+    /// that changes nothing carries no information about where a good pull is.
+    #[serde(default)]
+    pub cold_restart: bool,
 }
 
 impl PlanConfig {
@@ -91,6 +105,7 @@ impl PlanConfig {
             population: DEFAULT_PLAN_POPULATION,
             sigma0: if warm { WARM_SIGMA0 } else { COLD_SIGMA0 },
             mirror_start: false,
+            cold_restart: false,
         }
     }
 
@@ -221,6 +236,9 @@ pub fn plan(
         ..CmaesConfig::default()
     };
     let mut es = Cmaes::new(&x0, config.sigma0, &cmaes_config)?;
+    // The start injected as candidate 0 of the next generation (the first, and the first after a cold restart).
+    let mut inject = Some(x0);
+    let mut restarted = false;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(STREAM_PLAN);
     let mut generations = 0u32;
@@ -246,9 +264,9 @@ pub fn plan(
             break PlanStop::Stopped;
         }
         let mut candidates = es.ask(&mut rng);
-        if generations == 0 {
-            // pycma-style injection: the start is candidate 0 of the first generation.
-            candidates[0] = x0.clone();
+        if let Some(start) = inject.take() {
+            // pycma-style injection: the start is candidate 0 of its search's first generation.
+            candidates[0] = start;
         }
         // The mirror start's first candidate was simulated before the loop: only the others are new.
         let known: Vec<Played> = known_start.take().into_iter().collect();
@@ -283,7 +301,20 @@ pub fn plan(
         // docs/CMAES.md §1.1: cost = −reward (f32 widened exactly).
         let costs: Vec<f64> = played.iter().map(|p| -(p.reward.total as f64)).collect();
         es.tell(&candidates, &costs)?;
-        if let Some(reason) = es.stop() {
+        let half_spent = match config.budget {
+            PlanBudget::Rollouts(n) => 2 * rollouts >= n,
+            PlanBudget::Seconds(s) => 2.0 * started.elapsed().as_secs_f64() >= s,
+        };
+        let stopped = es.stop();
+        let nothing_found = best.as_ref().is_some_and(|(b, _)| b.reward.total <= 0.0);
+        if config.cold_restart && !restarted && nothing_found && (half_spent || stopped.is_some()) {
+            restarted = true;
+            let start = CollectConfig::default().start_mean(warm_start.space());
+            es = Cmaes::new(&start, COLD_SIGMA0, &cmaes_config)?;
+            inject = Some(start);
+            continue;
+        }
+        if let Some(reason) = stopped {
             break PlanStop::Cmaes(reason);
         }
     };
@@ -418,21 +449,26 @@ mod tests {
         assert_eq!(one.best.action, warm().unit());
     }
 
-    /// The plan of `scene` from [`warm`] with seed 9, on a pool of `threads` threads.
-    fn plan_on_threads(threads: usize, scene: &Scene, config: &PlanConfig) -> PlanResult {
+    /// The plan of `scene` from `start` with seed 9, on a pool of `threads` threads.
+    fn plan_on_threads(
+        threads: usize,
+        scene: &Scene,
+        start: &Action,
+        config: &PlanConfig,
+    ) -> PlanResult {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| plan(scene, &warm(), config, 9, &StopToken::new()).unwrap())
+            .install(|| plan(scene, start, config, 9, &StopToken::new()).unwrap())
     }
 
     #[test]
     fn the_plan_does_not_depend_on_the_thread_count() {
         let s = scene(4);
         assert_eq!(
-            plan_on_threads(1, &s, &config(16)),
-            plan_on_threads(3, &s, &config(16))
+            plan_on_threads(1, &s, &warm(), &config(16)),
+            plan_on_threads(3, &s, &warm(), &config(16))
         );
     }
 
@@ -470,9 +506,9 @@ mod tests {
         );
         let two = plan(&s, &warm(), &mirrored_config(2), 1, &StopToken::new()).unwrap();
         assert_eq!((two.rollouts, two.generations), (2, 0));
-        let r = plan_on_threads(1, &s, &mirrored_config(11));
+        let r = plan_on_threads(1, &s, &warm(), &mirrored_config(11));
         assert_eq!((r.rollouts, r.generations), (11, 2));
-        assert_eq!(r, plan_on_threads(3, &s, &mirrored_config(11)));
+        assert_eq!(r, plan_on_threads(3, &s, &warm(), &mirrored_config(11)));
     }
 
     #[test]
@@ -481,6 +517,61 @@ mod tests {
         let plain = plan(&s, &warm(), &config(12), 5, &StopToken::new()).unwrap();
         let mirrored = plan(&s, &warm(), &mirrored_config(12), 5, &StopToken::new()).unwrap();
         assert_eq!(plain, mirrored);
+    }
+
+    fn restarting_config(rollouts: u32) -> PlanConfig {
+        PlanConfig {
+            cold_restart: true,
+            ..config(rollouts)
+        }
+    }
+
+    #[test]
+    fn a_cold_restart_changes_nothing_when_the_warm_start_already_scores() {
+        let s = scene(2);
+        let scoring = Action::new([-0.3, 0.8, -0.3, -0.2]).unwrap();
+        assert!(simulate(&s, &scoring).reward.total > 0.0);
+        let plain = plan(&s, &scoring, &config(24), 5, &StopToken::new()).unwrap();
+        let restarting = plan(&s, &scoring, &restarting_config(24), 5, &StopToken::new()).unwrap();
+        assert_eq!(plain, restarting);
+    }
+
+    #[test]
+    fn a_cold_restart_spends_the_second_half_on_the_collection_search() {
+        let s = scene(2);
+        // A grasp at the bed's corner released where it was made, searched with a tiny step: every rollout of the
+        // first generation scores the same (below 0) and CMA-ES stops on TolFun after it.
+        let still = Action::new([-1.0, -1.0, -1.0, -1.0]).unwrap();
+        let tiny = |c: PlanConfig| PlanConfig { sigma0: 1e-3, ..c };
+        let plain = plan(&s, &still, &tiny(config(32)), 5, &StopToken::new()).unwrap();
+        assert!(plain.best.reward.total <= 0.0);
+        assert_eq!(
+            (plain.rollouts, plain.stop),
+            (8, PlanStop::Cmaes(StopReason::TolFun))
+        );
+        let r = plan(
+            &s,
+            &still,
+            &tiny(restarting_config(32)),
+            5,
+            &StopToken::new(),
+        )
+        .unwrap();
+        // The restart's first candidate (rollout 8) is the collection's start; its search finds a pull that scores
+        // and uses the whole budget.
+        assert_eq!(
+            (r.rollouts, r.generations, r.stop),
+            (32, 4, PlanStop::Budget)
+        );
+        let start = CollectConfig::default().start_mean(ActionSpace::Pull);
+        let at_start = simulate(&s, &Action::from_f64(ActionSpace::Pull, &start).unwrap());
+        assert!(r.best.reward.total >= at_start.reward.total.max(0.0) && r.best.reward.total > 0.0);
+        assert!(r.best_rollout >= 8);
+        let one = plan_on_threads(1, &s, &still, &tiny(restarting_config(32)));
+        assert_eq!(
+            one,
+            plan_on_threads(3, &s, &still, &tiny(restarting_config(32)))
+        );
     }
 
     #[test]

@@ -121,6 +121,21 @@ fn plan_is_never_worse_than_its_warm_start_and_independent_of_threads() {
     assert_eq!(one["deterministic"], true);
     let reward = |v: &serde_json::Value| v["reward"]["total"].as_f64().unwrap();
     assert!(reward(&one["best"]) >= reward(&one["warm_start"]));
+    // The mirror start and the cold restart keep the budget, the thread independence and the warm start floor.
+    let options = |threads: &'static str| {
+        [&args(threads)[..], &["--mirror-start", "--cold-restart"]].concat()
+    };
+    let (one, two) = (run(&dir, &options("1")), run(&dir, &options("2")));
+    assert_eq!(one["best"], two["best"]);
+    assert_eq!(
+        (&one["rollouts"], &one["mirror_start"], &one["cold_restart"]),
+        (
+            &serde_json::json!(12),
+            &serde_json::json!(true),
+            &serde_json::json!(true)
+        )
+    );
+    assert!(reward(&one["best"]) >= reward(&one["warm_start"]));
 
     // The planner as an evaluation policy: each episode's rollouts are the budget.
     let eval = run(
@@ -144,5 +159,7 @@ fn plan_is_never_worse_than_its_warm_start_and_independent_of_threads() {
     assert_eq!(eval["rollouts"], 16);
     assert_eq!(eval["plan"]["budget"]["rollouts"], 8);
     assert_eq!(eval["plan"]["population"], 4);
+    assert_eq!(eval["plan"]["mirror_start"], false);
+    assert_eq!(eval["plan"]["cold_restart"], false);
     assert_eq!(eval["model"], "m.safetensors");
 }

@@ -71,6 +71,10 @@ pub struct EvalArgs {
     /// better of the two (one rollout of the budget).
     #[arg(long)]
     pub plan_mirror_start: bool,
+    /// For --policy plan: when half the budget is spent and no rollout has a positive reward, restart the search at
+    /// the collection's start (x0 0.5, sigma0 0.2) for the rest.
+    #[arg(long)]
+    pub plan_cold_restart: bool,
     /// For a PPO model, sample the action (as the reference's RLlib evaluation) instead of the mean.
     #[arg(long)]
     pub sample: bool,
@@ -111,6 +115,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
             }
             c.population = args.plan_population;
             c.mirror_start = args.plan_mirror_start;
+            c.cold_restart = args.plan_cold_restart;
             c.validate()
                 .map_err(|e| anyhow::anyhow!("{}", e.to_string().replacen("--", "--plan-", 1)))
                 .map(|()| c)
@@ -235,7 +240,7 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         v["episode_results"] = serde_json::to_value(&report.episodes)?;
         v["timing"] = json!({ "seconds": seconds });
         if let Some(c) = &plan_config {
-            v["plan"] = json!({ "budget": c.budget, "population": c.population, "sigma0": c.sigma0, "mirror_start": c.mirror_start });
+            v["plan"] = json!({ "budget": c.budget, "population": c.population, "sigma0": c.sigma0, "mirror_start": c.mirror_start, "cold_restart": c.cold_restart });
         }
         println!("{v}");
     } else {

@@ -50,6 +50,10 @@ pub struct PlanArgs {
     /// (one rollout of the budget).
     #[arg(long)]
     pub mirror_start: bool,
+    /// When half the budget is spent and no rollout has a positive reward, restart the search at the collection's
+    /// start (x0 0.5, sigma0 0.2) for the rest.
+    #[arg(long)]
+    pub cold_restart: bool,
 }
 
 /// The planner settings of the flags.
@@ -61,6 +65,7 @@ fn plan_config(args: &PlanArgs) -> Result<PlanConfig> {
     let mut c = PlanConfig::new(budget, args.model.is_some());
     c.population = args.population;
     c.mirror_start = args.mirror_start;
+    c.cold_restart = args.cold_restart;
     if let Some(s) = args.sigma0 {
         c.sigma0 = s;
     }
@@ -125,6 +130,7 @@ pub fn run(mut config: Config, args: &PlanArgs, json_output: bool) -> Result<Exi
             "population": plan_config.population,
             "sigma0": plan_config.sigma0,
             "mirror_start": plan_config.mirror_start,
+            "cold_restart": plan_config.cold_restart,
             "best": played_json(&result.best, &config),
             "warm_start": played_json(&result.warm_start, &config),
             "best_rollout": result.best_rollout,
@@ -203,10 +209,11 @@ fn text(
         .collect::<Vec<_>>()
         .join(", ");
     let mut s = format!(
-        "plan target {target}, {person}, {start}, budget {budget}, sigma0 {}, population {}{}\n",
+        "plan target {target}, {person}, {start}, budget {budget}, sigma0 {}, population {}{}{}\n",
         c.sigma0,
         c.population,
-        if c.mirror_start { ", mirror start" } else { "" }
+        if c.mirror_start { ", mirror start" } else { "" },
+        if c.cold_restart { ", cold restart" } else { "" }
     );
     s += &line("warm start", &r.warm_start);
     s += &line("best", &r.best);
