@@ -12,7 +12,8 @@ the completed rollouts that the filter keeps, in file order:
 With `--solved -inf` every pose keeps its cloud within DELTA. `--relative F` instead keeps, on every pose, the rollouts
 whose reward is at least (1 - F) times the pose's best (a cloud that shrinks with the best reward). `--cap K` keeps at
 most a pose's K best of what the filter kept (the earlier of equal rewards first). `--only T,...` applies the filter
-to those targets' collections alone: every other collection keeps each pose's best above 0 (the committed filter).
+to those targets' collections alone: every other collection keeps each pose's best above 0 (the pairs of
+`bedding train --best-per-pose --min-reward 0`).
 
 Training on the copies with `bedding train --min-reward 0` (no `--best-per-pose`) then learns from exactly those pairs.
 

@@ -89,8 +89,8 @@ pub struct PlanConfig {
     #[serde(default)]
     pub mirror_start: bool,
     /// When half the budget is spent, or CMA-ES stops by itself before, and no rollout so far has a positive
-    /// reward, spend the rest on the collection's own search: CMA-ES restarted at its start mean with its σ0 ([`CollectConfig::start_mean`],
-    /// [`COLD_SIGMA0`]; `--cold-restart`, default off). A warm start whose search found nothing better than a pull
+    /// reward, spend the rest on the collection's own search: CMA-ES restarted at its start mean with its σ0
+    /// ([`CollectConfig::start_mean`], [`COLD_SIGMA0`]; `--cold-restart`, default off). A warm start whose search found nothing better than a pull
     /// that changes nothing carries no information about where a good pull is.
     #[serde(default)]
     pub cold_restart: bool,
@@ -186,6 +186,17 @@ fn simulate(scene: &Scene, action: &Action) -> Played {
     Played::of_rollout(&rollout(scene, action))
 }
 
+/// Keeps rollout `index` as the best when its reward is higher than the best's. The first of equal rewards wins
+/// (candidate order), so the choice does not depend on scheduling.
+fn keep_best(best: &mut Option<(Played, u32)>, played: &Played, index: u32) {
+    if best
+        .as_ref()
+        .is_none_or(|(b, _)| played.reward.total > b.reward.total)
+    {
+        *best = Some((played.clone(), index));
+    }
+}
+
 /// Plans on `scene` from `warm_start` (see the module docs); CMA-ES draws from stream [`STREAM_PLAN`] of `seed`.
 /// The stop token is polled between generations (the first, which holds the warm start, always runs).
 pub fn plan(
@@ -214,12 +225,7 @@ pub fn plan(
             .map(|a| simulate(scene, a))
             .collect();
         for (j, p) in played.iter().enumerate() {
-            if best
-                .as_ref()
-                .is_none_or(|(b, _)| p.reward.total > b.reward.total)
-            {
-                best = Some((p.clone(), j as u32));
-            }
+            keep_best(&mut best, p, j as u32);
         }
         warm = Some(played[0].clone());
         rollouts = room as u32;
@@ -283,13 +289,7 @@ pub fn plan(
             if rollouts == 0 && j == 0 {
                 warm = Some(p.clone());
             }
-            // The first of equal rewards wins (candidate order), so the choice does not depend on scheduling.
-            if best
-                .as_ref()
-                .is_none_or(|(b, _)| p.reward.total > b.reward.total)
-            {
-                best = Some((p.clone(), rollouts + j as u32));
-            }
+            keep_best(&mut best, p, rollouts + j as u32);
         }
         rollouts += n as u32;
         generations += 1;
@@ -301,13 +301,14 @@ pub fn plan(
         // docs/CMAES.md §1.1: cost = −reward (f32 widened exactly).
         let costs: Vec<f64> = played.iter().map(|p| -(p.reward.total as f64)).collect();
         es.tell(&candidates, &costs)?;
-        let half_spent = match config.budget {
+        let stopped = es.stop();
+        let half_spent = || match config.budget {
             PlanBudget::Rollouts(n) => 2 * rollouts >= n,
             PlanBudget::Seconds(s) => 2.0 * started.elapsed().as_secs_f64() >= s,
         };
-        let stopped = es.stop();
         let nothing_found = best.as_ref().is_some_and(|(b, _)| b.reward.total <= 0.0);
-        if config.cold_restart && !restarted && nothing_found && (half_spent || stopped.is_some()) {
+        if config.cold_restart && !restarted && nothing_found && (stopped.is_some() || half_spent())
+        {
             restarted = true;
             let start = CollectConfig::default().start_mean(warm_start.space());
             es = Cmaes::new(&start, COLD_SIGMA0, &cmaes_config)?;

@@ -71,8 +71,8 @@ pub struct EvalArgs {
     /// better of the two (one rollout of the budget).
     #[arg(long)]
     pub plan_mirror_start: bool,
-    /// For --policy plan: when half the budget is spent and no rollout has a positive reward, restart the search at
-    /// the collection's start (x0 0.5, sigma0 0.2) for the rest.
+    /// For --policy plan: when half the budget (or CMA-ES by itself) ends with no rollout of positive reward, restart
+    /// the search at the collection's start (x0 0.5, sigma0 0.2) for the rest.
     #[arg(long)]
     pub plan_cold_restart: bool,
     /// For a PPO model, sample the action (as the reference's RLlib evaluation) instead of the mean.
@@ -240,7 +240,13 @@ pub fn run(mut config: Config, args: &EvalArgs, json_output: bool) -> Result<Exi
         v["episode_results"] = serde_json::to_value(&report.episodes)?;
         v["timing"] = json!({ "seconds": seconds });
         if let Some(c) = &plan_config {
-            v["plan"] = json!({ "budget": c.budget, "population": c.population, "sigma0": c.sigma0, "mirror_start": c.mirror_start, "cold_restart": c.cold_restart });
+            v["plan"] = json!({
+                "budget": c.budget,
+                "population": c.population,
+                "sigma0": c.sigma0,
+                "mirror_start": c.mirror_start,
+                "cold_restart": c.cold_restart,
+            });
         }
         println!("{v}");
     } else {

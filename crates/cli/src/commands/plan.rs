@@ -50,8 +50,8 @@ pub struct PlanArgs {
     /// (one rollout of the budget).
     #[arg(long)]
     pub mirror_start: bool,
-    /// When half the budget is spent and no rollout has a positive reward, restart the search at the collection's
-    /// start (x0 0.5, sigma0 0.2) for the rest.
+    /// When half the budget (or CMA-ES by itself) ends with no rollout of positive reward, restart the search at the
+    /// collection's start (x0 0.5, sigma0 0.2) for the rest.
     #[arg(long)]
     pub cold_restart: bool,
 }
