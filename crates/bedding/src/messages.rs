@@ -77,6 +77,7 @@ pub fn ppo_job_error(e: PpoJobError) -> anyhow::Error {
             let flag = match field {
                 "rollouts_per_iteration" => "--batch-rollouts",
                 "epochs" => "--ppo-epochs",
+                "entropy_coeff" => "--entropy-coeff",
                 other => other,
             };
             anyhow!("invalid ppo config: {flag} {problem}")

@@ -208,6 +208,15 @@ fn ppo_flags_are_checked_before_any_rollout() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let out = bedding(&["train", "--algo", "ppo", "--entropy-coeff=-0.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "invalid ppo config: --entropy-coeff must be finite and non-negative, got -0.5"
+        ),
+        "{err}"
+    );
     let out = bedding(&["train"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--algo mlp needs --data"));

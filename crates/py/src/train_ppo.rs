@@ -20,7 +20,7 @@ use crate::progress::Reporter;
 /// `resume=True` continues), and raises.
 #[pyfunction]
 #[pyo3(signature = (*, target=None, rollouts=5000, out=None, preset="tuned", batch_rollouts=None,
-    ppo_epochs=None, checkpoint_every=10, resume=false, seed=None, config=None, progress=None))]
+    ppo_epochs=None, entropy_coeff=None, checkpoint_every=10, resume=false, seed=None, config=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train_ppo<'py>(
     py: Python<'py>,
@@ -30,6 +30,7 @@ pub fn train_ppo<'py>(
     preset: &str,
     batch_rollouts: Option<u32>,
     ppo_epochs: Option<u32>,
+    entropy_coeff: Option<f64>,
     checkpoint_every: u32,
     resume: bool,
     seed: Option<u64>,
@@ -52,6 +53,7 @@ pub fn train_ppo<'py>(
         preset,
         batch_rollouts,
         ppo_epochs,
+        entropy_coeff,
         rollouts,
         checkpoint_every,
         out,

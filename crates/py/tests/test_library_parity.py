@@ -176,6 +176,19 @@ def test_train_ppo_writes_the_files_of_the_cli(bedding_bin: Path, tmp_path: Path
     assert _ppo_files(a) == _ppo_files(b)
 
 
+def test_train_ppo_with_an_entropy_bonus_writes_the_files_of_the_cli(bedding_bin: Path, tmp_path: Path):
+    a, b = tmp_path / "cli.safetensors", tmp_path / "py.safetensors"
+    done = run_cli(bedding_bin, "train", "--algo", "ppo", *PPO_ARGS, "--entropy-coeff", "0.05", "--out", str(a))
+    assert done.returncode == 0, done.stderr
+    bedding.train_ppo(out=b, entropy_coeff=0.05, **PPO_FLAGS)
+    assert _ppo_files(a) == _ppo_files(b)
+    assert '"entropy_coeff":0.05' in b.with_suffix(".ckpt.json").read_text()
+    message = cli_error(bedding_bin, "train", "--algo", "ppo", *PPO_ARGS, "--entropy-coeff=-1")
+    with pytest.raises(ValueError) as caught:
+        bedding.train_ppo(out=tmp_path / "bad.safetensors", entropy_coeff=-1.0, **PPO_FLAGS)
+    assert str(caught.value) == message
+
+
 def test_an_interrupted_ppo_run_resumes_to_the_files_of_an_uninterrupted_one(tmp_path: Path):
     a, b = tmp_path / "whole.safetensors", tmp_path / "stopped.safetensors"
     bedding.train_ppo(out=a, **PPO_FLAGS)

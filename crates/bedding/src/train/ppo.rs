@@ -219,6 +219,8 @@ pub struct PpoRequest {
     pub batch_rollouts: Option<u32>,
     /// `--ppo-epochs`: epochs per iteration instead of the preset's.
     pub ppo_epochs: Option<u32>,
+    /// `--entropy-coeff`: the entropy bonus's weight instead of the preset's 0.
+    pub entropy_coeff: Option<f64>,
     /// `--rollouts`.
     pub rollouts: u64,
     /// `--checkpoint-every`.
@@ -242,6 +244,9 @@ impl PpoRequest {
         }
         if let Some(e) = self.ppo_epochs {
             ppo_config.epochs = e;
+        }
+        if let Some(c) = self.entropy_coeff {
+            ppo_config.entropy_coeff = c;
         }
         let out = self
             .out

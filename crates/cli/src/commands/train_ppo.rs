@@ -82,6 +82,10 @@ pub struct TrainCli {
     /// Passes over each batch (ppo; default: the preset's 50).
     #[arg(long)]
     pub ppo_epochs: Option<u32>,
+    /// Weight of the entropy bonus in the PPO loss (ppo; default: the preset's 0, as the paper): the loss subtracts
+    /// this times the mean entropy of the policy's Gaussian, which keeps it from narrowing early.
+    #[arg(long, value_name = "C")]
+    pub entropy_coeff: Option<f64>,
     /// Write a checkpoint every this many iterations (ppo; 0: only at the end).
     #[arg(long, default_value_t = 10)]
     pub checkpoint_every: u32,
@@ -123,6 +127,7 @@ pub(crate) fn job(config: Config, args: &TrainCli) -> Result<PpoJob> {
         preset: args.preset.into(),
         batch_rollouts: args.batch_rollouts,
         ppo_epochs: args.ppo_epochs,
+        entropy_coeff: args.entropy_coeff,
         rollouts: args.rollouts,
         checkpoint_every: args.checkpoint_every,
         out: args.out.clone(),

@@ -108,6 +108,16 @@ pub struct PpoConfig {
     pub initial_log_std: f64,
     /// Clip or tanh (default clip).
     pub squash: Squash,
+    /// Weight c_H of the entropy bonus: the loss subtracts c_H times the mean entropy of the pre-squash Gaussian,
+    /// `Σ_j (log σ_j + ½ log 2πe)` per sample (Schulman et al. 2017 eq. 9; default 0, the paper: RLlib's
+    /// `entropy_coeff = 0`; docs/NETWORKS.md §3.10). Left out of checkpoints when 0, so files written before it
+    /// existed keep their bytes.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub entropy_coeff: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for PpoConfig {
@@ -139,6 +149,7 @@ impl PpoConfig {
             // RLlib's output layer starts near 0, so log-std ≈ 0 and std ≈ 1.
             initial_log_std: 0.0,
             squash: Squash::Clip,
+            entropy_coeff: 0.0,
         };
         match preset {
             Preset::Paper => paper,
@@ -195,6 +206,7 @@ impl PpoConfig {
         for (name, v) in [
             ("kl_coeff", self.kl_coeff),
             ("value_coeff", self.value_coeff),
+            ("entropy_coeff", self.entropy_coeff),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, format!("must be finite and non-negative, got {v}"));

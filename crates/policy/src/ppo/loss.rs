@@ -1,11 +1,12 @@
-//! The PPO minibatch loss (Schulman et al. 2017): the clipped surrogate (eq. 7), the adaptive-KL penalty (§4) and
-//! RLlib's clipped value loss, with the hand-derived gradient with respect to the network outputs.
+//! The PPO minibatch loss (Schulman et al. 2017): the clipped surrogate (eq. 7), the adaptive-KL penalty (§4),
+//! RLlib's clipped value loss and the entropy bonus (eq. 9), with the hand-derived gradient with respect to the
+//! network outputs.
 
 #[cfg(test)]
 use candle_core::Tensor;
 
 use super::config::PpoConfig;
-use super::gaussian::gaussian_log_prob;
+use super::gaussian::{HALF_LN_2PI, gaussian_log_prob};
 #[cfg(test)]
 use super::gaussian::{kl_tensor, log_prob_tensor};
 #[cfg(test)]
@@ -88,6 +89,14 @@ pub(super) fn ppo_loss(
     if config.value_coeff > 0.0 {
         total = (total + (&vloss * config.value_coeff)?)?;
     }
+    if config.entropy_coeff > 0.0 {
+        // Schulman et al. 2017 eq. 9: − c_H · mean_i Σ_j (log σ_ij + ½ log 2πe).
+        let entropy = ls
+            .affine(1.0, 0.5 + HALF_LN_2PI)?
+            .sum(candle_core::D::Minus1)?
+            .mean_all()?;
+        total = (total - (entropy * config.entropy_coeff)?)?;
+    }
     Ok(LossTerms {
         total,
         clipped,
@@ -119,7 +128,8 @@ pub(super) struct HeadGradients {
 }
 
 /// The PPO loss of a minibatch (docs/NETWORKS.md §3.4) from the network outputs, with its gradient:
-/// `L = (1/B) Σ_i [−min(ρ_i Â_i, clip(ρ_i, 1±ε) Â_i) + β KL_i + c_v ℓ_i]`, `ρ = exp(log π(u) − log π_old(u))`.
+/// `L = (1/B) Σ_i [−min(ρ_i Â_i, clip(ρ_i, 1±ε) Â_i) + β KL_i + c_v ℓ_i − c_H H_i]`,
+/// `ρ = exp(log π(u) − log π_old(u))`, `H_i = Σ_j (log σ_ij + ½ log 2πe)`.
 pub(super) fn head_gradients(
     mu: &[Vec<f32>],
     ls: &[Vec<f32>],
@@ -153,7 +163,7 @@ pub(super) fn head_gradients(
         };
         // dL/dlog π = −(1/B) · dsurr/dρ · ρ.
         let d_logp = -d_ratio * ratio / b;
-        let mut kl = 0.0;
+        let (mut kl, mut entropy) = (0.0, 0.0);
         for j in 0..u.len() {
             let inv_s = (-l[j]).exp();
             let z = (u[j] - m[j]) * inv_s;
@@ -168,6 +178,11 @@ pub(super) fn head_gradients(
                 // ∂KL_j/∂μ = (μ − μ_old)/σ², ∂KL_j/∂log σ = 1 − σ_old²/σ² − (μ_old − μ)²/σ².
                 gm += kl_coeff / b * (m[j] - mo) * inv_s * inv_s;
                 gl += kl_coeff / b * (1.0 - var_ratio - d * d);
+            }
+            if cfg.entropy_coeff > 0.0 {
+                // H_j = log σ_j + ½ log 2πe (Schulman et al. 2017 eq. 9), so ∂(−c_H H_j / B)/∂log σ_j = −c_H / B.
+                entropy += l[j] + 0.5 + HALF_LN_2PI;
+                gl -= cfg.entropy_coeff / b;
             }
             g_mu.push(gm as f32);
             g_ls.push(gl as f32);
@@ -197,7 +212,8 @@ pub(super) fn head_gradients(
         };
         vloss += vl / b;
         g_v.push((cfg.value_coeff * dv / b) as f32);
-        loss += (-surrogate + kl_coeff * kl + cfg.value_coeff * vl) / b;
+        loss +=
+            (-surrogate + kl_coeff * kl + cfg.value_coeff * vl - cfg.entropy_coeff * entropy) / b;
     }
     HeadGradients {
         loss,

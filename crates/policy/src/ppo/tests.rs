@@ -93,15 +93,18 @@ fn the_tensor_loss_equals_the_hand_worked_surrogate_and_value_terms() {
 
 #[test]
 fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
-    // The pull's 4 components and the two-pulls space's 8.
-    for (preset, kl_coeff, dim) in [
-        (Preset::Paper, 0.7, 4),
-        (Preset::Tuned, 0.2, 4),
-        (Preset::Paper, 0.7, 8),
-        (Preset::Tuned, 0.2, 8),
+    // The pull's 4 components and the two-pulls space's 8, with and without the entropy bonus.
+    for (preset, kl_coeff, dim, entropy_coeff) in [
+        (Preset::Paper, 0.7, 4, 0.0),
+        (Preset::Tuned, 0.2, 4, 0.0),
+        (Preset::Paper, 0.7, 8, 0.0),
+        (Preset::Tuned, 0.2, 8, 0.0),
+        (Preset::Paper, 0.7, 4, 0.3),
+        (Preset::Tuned, 0.2, 8, 0.05),
     ] {
         let cfg = PpoConfig {
             value_clip: Some(0.5),
+            entropy_coeff,
             ..PpoConfig::preset(preset)
         };
         let mut rng = seeded(5, INIT_SALT, 0);
@@ -234,7 +237,7 @@ fn hand_derived_head_gradients_equal_candle_autograd_of_the_tensor_loss() {
             for (x, y) in a.iter().zip(&b) {
                 assert!(
                     (x - y).abs() <= 1e-4 * scale,
-                    "{preset} {dim} wide, var {k}: {x} vs {y}"
+                    "{preset} {dim} wide, entropy {entropy_coeff}, var {k}: {x} vs {y}"
                 );
             }
         }
@@ -472,6 +475,53 @@ fn a_run_of_six_or_eight_components_steps_and_acts_with_that_many() {
         assert_eq!(a.len(), dim);
         assert!(a.iter().all(|v| (-1.0..=1.0).contains(v)), "{a:?}");
     }
+}
+
+#[test]
+fn an_entropy_bonus_keeps_the_policy_wider_than_without_it() {
+    // On a task whose optimum is a point, the surrogate narrows the Gaussian; the bonus pushes every log σ up.
+    let std_after = |entropy_coeff: f64| {
+        let cfg = PpoConfig {
+            rollouts_per_iteration: 8,
+            epochs: 10,
+            learning_rate: 3e-3,
+            entropy_coeff,
+            ..PpoConfig::preset(Preset::Tuned)
+        };
+        let mut run = Ppo::new(cfg, 3, 4).unwrap();
+        for _ in 0..6 {
+            run.iterate(&Target { dim: 4 }).unwrap();
+        }
+        run.log().last().unwrap().policy_std
+    };
+    let (without, with) = (std_after(0.0), std_after(1.0));
+    assert!(
+        with > without * 1.05,
+        "std {with} with the bonus, {without} without"
+    );
+}
+
+#[test]
+fn a_zero_entropy_coefficient_is_left_out_of_the_configuration_file() {
+    let text = serde_json::to_string(&PpoConfig::preset(Preset::Tuned)).unwrap();
+    assert!(!text.contains("entropy_coeff"), "{text}");
+    let with = PpoConfig {
+        entropy_coeff: 0.01,
+        ..PpoConfig::preset(Preset::Tuned)
+    };
+    let text = serde_json::to_string(&with).unwrap();
+    assert_eq!(serde_json::from_str::<PpoConfig>(&text).unwrap(), with);
+    let e = PpoConfig {
+        entropy_coeff: -0.1,
+        ..with
+    }
+    .validate()
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        e,
+        "invalid ppo config: entropy_coeff must be finite and non-negative, got -0.1"
+    );
 }
 
 #[test]

@@ -241,6 +241,7 @@ def train_ppo(
     preset: str = "tuned",
     batch_rollouts: int | None = None,
     ppo_epochs: int | None = None,
+    entropy_coeff: float | None = None,
     checkpoint_every: int = 10,
     resume: bool = False,
     seed: int | None = None,
