@@ -1,14 +1,16 @@
 //! What happens after the release, on the nominal pose (lower-legs, seed 1): how far the grasped vertices move in
 //! the bed plane during the settle (the springback of a stretched sheet), how far all vertices move, and the edge
-//! strain at the release and at the end, over the triangle edges with their flat rest lengths: the same measures
-//! as bench/peers/common.py `release_motion`, for the comparison with PyBullet and MuJoCo (docs/PHYSICS.md,
-//! "Agreement with other engines").
+//! strain at the release and at the end, over the triangle edges with their flat rest lengths, and the target and
+//! non-target points uncovered at the release and at the end: the same measures as bench/peers/common.py
+//! `release_motion` and the harnesses' `covered_at_release_points`, for the comparison with PyBullet and MuJoCo
+//! (docs/PHYSICS.md, "Agreement with other engines").
 //!
 //! ```text
 //! cargo run --release -p task --example release_motion -- 0,0.476,0,-0.514 [GX,GY,RX,RY ...]
 //! ```
 
 use cloth::{ClothState, Vec3};
+use human::PointClass;
 use task::{Action, Phase, PoseMode, Scene, SceneSpec, TaskConfig, rollout_observed};
 
 /// Mean, 95th percentile and max of (l - l0) / l0 over the unique triangle edges.
@@ -56,9 +58,20 @@ fn main() {
         args.push("0,0.476,0,-0.514".into());
     }
     println!(
-        "| action | reward (lower-legs) | anchor motion after release (m) | mean motion (m) | strain at release mean / p95 / max | final |"
+        "| action | reward (lower-legs) | anchor motion after release (m) | mean motion (m) | strain at release mean / p95 / max | final | target / non-target uncovered at release | at the end |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
+    // Points covered after the drop that a blanket state leaves bare (the scoring's pruning), per class.
+    let uncovered = |vertices: &[Vec3], class: PointClass| {
+        let covered = task::coverage::covered_points(
+            &scene.points.positions,
+            vertices,
+            scene.config.reward.cover_radius_m,
+        );
+        (0..covered.len())
+            .filter(|&i| scene.classes[i] == class && scene.covered[i] && !covered[i])
+            .count()
+    };
     for a in &args {
         let action: Action = a.parse().expect("an action gx,gy,rx,ry in [-1, 1]");
         let mut at_release: Option<Vec<Vec3>> = None;
@@ -79,14 +92,18 @@ fn main() {
         let (m0, p0, x0) = strain(&edges, &before);
         let (m1, p1, x1) = strain(&edges, after);
         println!(
-            "| {a} | {:.1} | {anchor:.3} | {mean:.4} | {:.1} / {:.1} / {:.0} % | {:.1} / {:.1} / {:.0} % |",
+            "| {a} | {:.1} | {anchor:.3} | {mean:.4} | {:.1} / {:.1} / {:.0} % | {:.1} / {:.1} / {:.0} % | {} / {} | {} / {} |",
             r.reward.total,
             100.0 * m0,
             100.0 * p0,
             100.0 * x0,
             100.0 * m1,
             100.0 * p1,
-            100.0 * x1
+            100.0 * x1,
+            uncovered(&before, PointClass::Target),
+            uncovered(&before, PointClass::NonTarget),
+            uncovered(after, PointClass::Target),
+            uncovered(after, PointClass::NonTarget),
         );
     }
 }
