@@ -61,16 +61,19 @@ fn main() {
         "| action | reward (lower-legs) | anchor motion after release (m) | mean motion (m) | strain at release mean / p95 / max | final | target / non-target uncovered at release | at the end |"
     );
     println!("|---|---|---|---|---|---|---|---|");
-    // Points covered after the drop that a blanket state leaves bare (the scoring's pruning), per class.
-    let uncovered = |vertices: &[Vec3], class: PointClass| {
+    // Target and non-target points covered after the drop that a blanket state leaves bare (the scoring's pruning).
+    let uncovered = |vertices: &[Vec3]| {
         let covered = task::coverage::covered_points(
             &scene.points.positions,
             vertices,
             scene.config.reward.cover_radius_m,
         );
-        (0..covered.len())
-            .filter(|&i| scene.classes[i] == class && scene.covered[i] && !covered[i])
-            .count()
+        let bare = |class: PointClass| {
+            (0..covered.len())
+                .filter(|&i| scene.classes[i] == class && scene.covered[i] && !covered[i])
+                .count()
+        };
+        (bare(PointClass::Target), bare(PointClass::NonTarget))
     };
     for a in &args {
         let action: Action = a.parse().expect("an action gx,gy,rx,ry in [-1, 1]");
@@ -91,6 +94,8 @@ fn main() {
         let mean = (0..after.len()).map(moved).sum::<f32>() / after.len() as f32;
         let (m0, p0, x0) = strain(&edges, &before);
         let (m1, p1, x1) = strain(&edges, after);
+        let (target_at_release, nontarget_at_release) = uncovered(&before);
+        let (target_at_end, nontarget_at_end) = uncovered(after);
         println!(
             "| {a} | {:.1} | {anchor:.3} | {mean:.4} | {:.1} / {:.1} / {:.0} % | {:.1} / {:.1} / {:.0} % | {} / {} | {} / {} |",
             r.reward.total,
@@ -100,10 +105,10 @@ fn main() {
             100.0 * m1,
             100.0 * p1,
             100.0 * x1,
-            uncovered(&before, PointClass::Target),
-            uncovered(&before, PointClass::NonTarget),
-            uncovered(after, PointClass::Target),
-            uncovered(after, PointClass::NonTarget),
+            target_at_release,
+            nontarget_at_release,
+            target_at_end,
+            nontarget_at_end,
         );
     }
 }
